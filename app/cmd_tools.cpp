@@ -1,0 +1,8 @@
+// russ tools subcommands.
+#include "app/commands.h"
+
+namespace russ::app {
+
+void register_tools(CLI::App& app) { (void)app; }
+
+}  // namespace russ::app

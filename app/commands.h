@@ -1,0 +1,20 @@
+// Registration functions of the russ subcommand groups; each lives in its own cmd_*.cpp and stays thin.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace russ::app {
+
+// Options shared by every subcommand (handbook location, ...), filled before the callbacks run.
+struct GlobalOptions {
+  std::string handbook;  // directory with tools.json, train/ and heldout/; "" = RUSS_HANDBOOK or built-in default
+};
+GlobalOptions& global_options();
+// The handbook directory to use: --handbook, else $RUSS_HANDBOOK, else the source tree's guidelines/handbook.
+std::string handbook_dir();
+
+void register_guidelines(CLI::App& app);
+void register_tools(CLI::App& app);
+void register_reward(CLI::App& app);
+
+}  // namespace russ::app

@@ -1,0 +1,28 @@
+// Small string utilities shared by every module: trimming, case, splitting, edit distance, suggestions.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace russ::text {
+
+std::string trim(const std::string& s);
+std::string lower(const std::string& s);
+std::vector<std::string> split(const std::string& s, char sep);
+std::string join(const std::vector<std::string>& parts, const std::string& sep);
+bool starts_with(const std::string& s, const std::string& prefix);
+bool ends_with(const std::string& s, const std::string& suffix);
+// Collapses runs of whitespace to one space and trims.
+std::string squash_spaces(const std::string& s);
+// Levenshtein distance (bytes).
+int edit_distance(const std::string& a, const std::string& b);
+// The candidate closest to `word` if it is close enough to be a plausible typo, else "".
+std::string closest(const std::string& word, const std::vector<std::string>& candidates);
+// " (did you mean 'x'?)" or "".
+std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates);
+// Lower-cased alphanumeric word tokens ("T12-L5 level" -> "t12", "l5", "level").
+std::vector<std::string> words(const std::string& s);
+// Formats a double compactly: integers without a fraction, others with up to `digits` significant digits.
+std::string fmt_num(double v, int digits = 6);
+
+}  // namespace russ::text
