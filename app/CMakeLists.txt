@@ -5,5 +5,5 @@ add_executable(russ
   cmd_tools.cpp
   cmd_reward.cpp
 )
-target_link_libraries(russ PRIVATE russ_common CLI11::CLI11)
+target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines CLI11::CLI11)
 set_target_properties(russ PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

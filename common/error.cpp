@@ -28,6 +28,7 @@ Error::Error(const Location& where, const std::string& what, const std::string& 
     : std::runtime_error(compose(where, what, hint)), where_(where), bare_(what) {}
 
 void fail(const std::string& what) { throw Error(what); }
+void fail(const std::string& what, const std::string& hint) { throw Error(Location{}, what, hint); }
 
 void fail(const Location& where, const std::string& what, const std::string& hint) {
   throw Error(where, what, hint);

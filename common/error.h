@@ -32,6 +32,7 @@ class Error : public std::runtime_error {
 };
 
 [[noreturn]] void fail(const std::string& what);
+[[noreturn]] void fail(const std::string& what, const std::string& hint);
 [[noreturn]] void fail(const Location& where, const std::string& what, const std::string& hint = "");
 
 }  // namespace russ
