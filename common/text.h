@@ -14,7 +14,7 @@ bool starts_with(const std::string& s, const std::string& prefix);
 bool ends_with(const std::string& s, const std::string& suffix);
 // Collapses runs of whitespace to one space and trims.
 std::string squash_spaces(const std::string& s);
-// Levenshtein distance (bytes).
+// Edit distance (bytes) counting an adjacent transposition as one edit.
 int edit_distance(const std::string& a, const std::string& b);
 // The candidate closest to `word` if it is close enough to be a plausible typo, else "".
 std::string closest(const std::string& word, const std::vector<std::string>& candidates);

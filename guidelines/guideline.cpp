@@ -254,7 +254,8 @@ std::optional<Guideline> parse_guideline(const Document& doc, const ToolCatalog&
               diags.push_back({doc.at(vp), v.message + " (tool " + st.call.name + ")"});
             }
             for (const auto& k : tool->scoring) {
-              if (k.mentioned && st.call.arguments.contains(k.key) && !mentioned(st.text, st.call.arguments[k.key])) {
+              if (k.mentioned && !st.text.empty() && st.call.arguments.contains(k.key) &&
+                  !mentioned(st.text, st.call.arguments[k.key])) {
                 const json& v = st.call.arguments[k.key];
                 diags.push_back({doc.at(pointer_join(ap, k.key)),
                                  "the step text never states " + k.key + " = " + (v.is_string() ? v.get<std::string>() : v.dump()) +

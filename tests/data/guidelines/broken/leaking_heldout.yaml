@@ -1,0 +1,44 @@
+# Fixture (broken): leaking heldout.
+id: leaking_heldout
+split: heldout
+title: Test bladder sweep
+organ: bladder
+side: midline
+patient_position: supine
+queries:
+  - scan the bladder
+  - image the urinary bladder
+  - bladder ultrasound please
+steps:
+  - id: capture
+    text: Move to the overview pose (rgbd_overview) at 30 mm/s.
+    call:
+      tool: execute_robot
+      arguments: {target: pose, pose: rgbd_overview, purpose: rgbd_capture, speed_mm_s: 30}
+  - id: plan
+    text: Plan a transverse sweep of the bladder in the midline from the pubic symphysis (pubic_symphysis) to the umbilicus (umbilicus).
+    call:
+      tool: plan_trajectory
+      arguments: {organ: bladder, side: midline, start: pubic_symphysis, end: umbilicus, probe_orientation: transverse}
+  - id: sweep
+    text: Scan along the planned trajectory at 10 mm/s with a contact force of 8 N.
+    call:
+      tool: execute_robot
+      arguments: {target: trajectory, purpose: scan, speed_mm_s: 10, force_n: 8}
+  - id: contact
+    text: Require a mean confidence of 0.5; raise the force by 1 N up to 10 N and sweep again, at most twice.
+    call:
+      tool: adjust_contact
+      arguments: {min_confidence: 0.5, force_step_n: 1, max_force_n: 10}
+    then: {goto: sweep, when: contact_adjusted == true, max: 2}
+  - id: done
+    when: contact == good
+    text: Finish with success.
+    call:
+      tool: finish
+      arguments: {status: success}
+  - id: give_up
+    text: Otherwise finish as failed.
+    call:
+      tool: finish
+      arguments: {status: failed}
