@@ -4,6 +4,7 @@ add_executable(russ
   cmd_guidelines.cpp
   cmd_tools.cpp
   cmd_reward.cpp
+  cmd_demo.cpp
 )
 target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines CLI11::CLI11)
 set_target_properties(russ PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

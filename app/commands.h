@@ -16,5 +16,6 @@ std::string handbook_dir();
 void register_guidelines(CLI::App& app);
 void register_tools(CLI::App& app);
 void register_reward(CLI::App& app);
+void register_demo(CLI::App& app);
 
 }  // namespace russ::app
