@@ -24,11 +24,11 @@ std::string Guideline::render() const {
   return s;
 }
 
-std::string Guideline::visible_text() const {
-  std::string s = title + "\n";
-  for (const auto& st : steps) s += st.text + "\n";
-  for (const auto& q : queries) s += q + "\n";
-  return s;
+std::vector<std::string> Guideline::visible_segments() const {
+  std::vector<std::string> out{title};
+  for (const auto& st : steps) out.push_back(st.text);
+  for (const auto& q : queries) out.push_back(q);
+  return out;
 }
 
 namespace {
@@ -96,29 +96,37 @@ class Fields {
   std::set<std::string> seen_;
 };
 
-// Does the step text state this value (so a reader — and the model — can know it)?
+bool word_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
+// Is `needle` in `hay` with no word character (letter, digit, '_') touching either end?
+bool contains_word(const std::string& hay, const std::string& needle, bool number) {
+  size_t pos = 0;
+  while (!needle.empty() && (pos = hay.find(needle, pos)) != std::string::npos) {
+    const size_t e = pos + needle.size();
+    bool left_ok = pos == 0 || !word_char(hay[pos - 1]);
+    bool right_ok = e >= hay.size() || !word_char(hay[e]);
+    if (number) {  // "5" must not match inside "2.5" or "5.5"
+      left_ok = left_ok && (pos == 0 || hay[pos - 1] != '.');
+      right_ok = right_ok && !(e + 1 < hay.size() && hay[e] == '.' && std::isdigit(static_cast<unsigned char>(hay[e + 1])));
+    }
+    if (left_ok && right_ok) return true;
+    pos = e;
+  }
+  return false;
+}
+
+// Does the step text state this value (so a reader — and the model — can know it)? Whole words only:
+// "right" is not stated by "right_12th_rib_tip", nor 5 by "L5".
 bool mentioned(const std::string& text_in, const json& value) {
   const std::string t = text::lower(text_in);
   if (value.is_string()) {
     const std::string v = text::lower(value.get<std::string>());
-    if (t.find(v) != std::string::npos) return true;
     std::string spaced = v;
-    for (auto& c : spaced) if (c == '_') c = ' ';
-    return t.find(spaced) != std::string::npos;
+    for (auto& c : spaced)
+      if (c == '_') c = ' ';
+    return contains_word(t, v, false) || contains_word(t, spaced, false);
   }
-  if (value.is_number()) {
-    const std::string n = text::fmt_num(value.get<double>());
-    size_t pos = 0;
-    while ((pos = t.find(n, pos)) != std::string::npos) {
-      const bool left_ok = pos == 0 || !(std::isdigit(static_cast<unsigned char>(t[pos - 1])) || t[pos - 1] == '.');
-      const size_t e = pos + n.size();
-      const bool right_ok = e >= t.size() || !(std::isdigit(static_cast<unsigned char>(t[e])) ||
-                                              (t[e] == '.' && e + 1 < t.size() && std::isdigit(static_cast<unsigned char>(t[e + 1]))));
-      if (left_ok && right_ok) return true;
-      pos = e;
-    }
-    return false;
-  }
+  if (value.is_number()) return contains_word(t, text::fmt_num(value.get<double>()), true);
   return true;
 }
 

@@ -49,8 +49,9 @@ struct Guideline {
   int step_index(const std::string& step_id) const;
   // The guideline as the model sees it: title and numbered step texts, no annotations.
   std::string render() const;
-  // All model-visible text (title, steps, queries), for overlap checks and retrieval.
-  std::string visible_text() const;
+  // Every model-visible text separately (title, each step, each query), for overlap checks: phrases
+  // never span two segments.
+  std::vector<std::string> visible_segments() const;
 };
 
 struct Diagnostic {

@@ -39,7 +39,8 @@ std::vector<Guideline> parse_files(const std::vector<std::string>& files, const 
 
 void check_overlap(const std::vector<Guideline>& train, const std::vector<Guideline>& heldout, std::vector<Diagnostic>& diags) {
   NgramIndex index(kHeldoutOverlapNgram);
-  for (const auto& g : train) index.add(g.id, g.visible_text());
+  for (const auto& g : train)
+    for (const auto& seg : g.visible_segments()) index.add(g.id, seg);
   for (const auto& h : heldout) {
     auto report = [&](const std::string& what, const std::string& text, const Location& loc) {
       const auto hits = index.find(text);

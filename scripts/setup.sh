@@ -9,7 +9,7 @@ PACKAGES=(
   libsentencepiece-dev sentencepiece
   libeigen3-dev nlohmann-json3-dev libopencv-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libcpp-httplib-dev libspdlog-dev libfmt-dev libyaml-cpp-dev
+  libcli11-dev libcpp-httplib-dev libssl-dev zlib1g-dev libbrotli-dev libspdlog-dev libfmt-dev libyaml-cpp-dev
   espeak-ng
 )
 

@@ -65,6 +65,7 @@ INSTANTIATE_TEST_SUITE_P(
         BrokenCase{"unknown_tool.yaml", "unknown tool 'plan_trajectroy' (did you mean 'plan_trajectory'?)", 21},
         BrokenCase{"bad_argument.yaml", "argument 'speed_mm_s' is 150, above the maximum 100", 27},
         BrokenCase{"unstated_value.yaml", "never states force_n = 6", 27},
+        BrokenCase{"number_inside_word.yaml", "never states force_n = 5", 27},
         BrokenCase{"bad_condition_value.yaml", "'bad' is not a value of 'contact'", 35},
         BrokenCase{"unknown_variable.yaml", "unknown observation 'contakt' (did you mean 'contact'?)", 35},
         BrokenCase{"bad_goto.yaml", "goto target 'swep' is not a step id", 33},
