@@ -6,5 +6,6 @@ add_library(russ_guidelines
   handbook.cpp
   overlap.cpp
   retrieval.cpp
+  workflow.cpp
 )
 target_link_libraries(russ_guidelines PUBLIC russ_common russ_reward)

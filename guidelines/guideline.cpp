@@ -252,6 +252,7 @@ std::optional<Guideline> parse_guideline(const Document& doc, const ToolCatalog&
           if (args && !args->is_object()) cf.error("arguments", "'arguments' must be a mapping");
           if (args && args->is_object()) st.call.arguments = *args;
           const ToolSpec* tool = st.call.name.empty() ? nullptr : catalog.find(st.call.name);
+          st.terminal = tool && tool->terminal;
           if (!st.call.name.empty() && !tool)
             cf.error("tool", "unknown tool '" + st.call.name + "'" + text::did_you_mean(st.call.name, catalog.names()) +
                                  "; the catalog has: " + text::join(catalog.names(), ", "));

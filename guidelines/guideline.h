@@ -29,6 +29,7 @@ struct GuidelineStep {
   std::optional<Condition> when;   // the step applies only if this holds on the latest observations
   std::optional<StepGoto> then;    // control flow after the step
   bool optional = false;           // not required for success
+  bool terminal = false;           // its tool ends the episode (catalog "terminal", e.g. finish)
   int line = 0;                    // line in the file, for messages
 };
 
