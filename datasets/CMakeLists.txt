@@ -7,5 +7,6 @@ add_library(russ_datasets
   openai_client.cpp
   teacher.cpp
   leakage.cpp
+  rationale.cpp
 )
 target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines PRIVATE PkgConfig::HTTPLIB)

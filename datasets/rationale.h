@@ -1,0 +1,28 @@
+// Rationale writer — the <think> text of an expert step: what the last observation showed, which guideline
+// step applies and why (conditions that held or failed, jumps back with their attempt count, exhausted
+// retries), and why these arguments (the values the step states). Phrasing varies with a seeded RNG so the
+// model learns the reasoning, not one sentence per tool. Deterministic for a given RNG state.
+#pragma once
+
+#include <random>
+#include <string>
+
+#include "guidelines/workflow.h"
+#include "reward/tool_call.h"
+
+namespace russ {
+
+struct RationaleInput {
+  const Guideline* guideline = nullptr;
+  StepDecision decision;           // how the workflow reached this step
+  ToolCall call;                   // the call being made
+  const ObservationVars* vars = nullptr;  // the latest observation variables
+  std::string last_tool;           // "" at the first step
+};
+
+std::string write_rationale(const RationaleInput& in, std::mt19937& rng);
+
+// "the patient moved", "contact is poor", "the kidney is not visible", "offset_mm is above 10", …
+std::string describe_condition(const Condition& c, const ObservationVars& vars, bool holds, const std::string& organ);
+
+}  // namespace russ

@@ -1,0 +1,82 @@
+// Tests of the expert rationale writer: step-specific, states the deciding observation and the values, varies.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "datasets/rationale.h"
+#include "guidelines/handbook.h"
+#include "reward/protocol.h"
+
+using namespace russ;
+using nlohmann::json;
+
+namespace {
+const Handbook& hb() {
+  static const Handbook h = Handbook::load(RUSS_DEFAULT_HANDBOOK);
+  return h;
+}
+}  // namespace
+
+TEST(Rationale, JumpBackNamesTheReasonAndTheAttempt) {
+  const Guideline& g = hb().get("kidney_right_flank");
+  GuidelineWorkflow w(g);
+  ObservationVars v{{"patient_moved", false}};
+  w.start(v);
+  w.advance(v);
+  w.advance(v);
+  w.advance(v);  // at contact
+  v["contact_adjusted"] = true;
+  v["contact"] = "poor";
+  const StepDecision d = w.advance(v);  // back to sweep
+  std::mt19937 rng(1);
+  const std::string r = write_rationale({&g, d, g.steps[static_cast<size_t>(d.step)].call, &v, "adjust_contact"}, rng);
+  EXPECT_NE(r.find("the contact had to be adjusted"), std::string::npos) << r;
+  EXPECT_NE(r.find("repeat 1 of 3"), std::string::npos) << r;
+  EXPECT_NE(r.find("10 mm/s"), std::string::npos) << r;
+  EXPECT_NE(r.find("8 N"), std::string::npos) << r;
+  EXPECT_NO_THROW(render_response(r, g.steps[static_cast<size_t>(d.step)].call)) << "no protocol tags inside";
+}
+
+TEST(Rationale, SkippedStepsAreExplained) {
+  const Guideline& g = hb().get("kidney_right_flank");
+  GuidelineWorkflow w(g);
+  ObservationVars v{{"patient_moved", false}};
+  w.start(v);
+  w.advance(v);
+  w.advance(v);
+  const StepDecision d = w.advance(v);  // sweep -> skips still -> contact
+  std::mt19937 rng(2);
+  const std::string r = write_rationale({&g, d, g.steps[static_cast<size_t>(d.step)].call, &v, "execute_robot"}, rng);
+  EXPECT_NE(r.find("Step 4"), std::string::npos) << r;
+  EXPECT_NE(r.find("the patient kept still"), std::string::npos) << r;
+  EXPECT_NE(r.find("0.55"), std::string::npos) << r;
+}
+
+TEST(Rationale, PhrasingVariesAcrossSeedsButIsDeterministic) {
+  const Guideline& g = hb().get("kidney_right_flank");
+  GuidelineWorkflow w(g);
+  ObservationVars v;
+  const StepDecision d = w.start(v);
+  std::set<std::string> seen;
+  for (unsigned s = 0; s < 20; ++s) {
+    std::mt19937 a(s), b(s);
+    const std::string ra = write_rationale({&g, d, g.steps[0].call, &v, ""}, a);
+    EXPECT_EQ(ra, write_rationale({&g, d, g.steps[0].call, &v, ""}, b));
+    seen.insert(ra);
+  }
+  EXPECT_GE(seen.size(), 4u);
+}
+
+TEST(Rationale, EveryStepOfEveryTrainingGuidelineGetsARationale) {
+  for (const Guideline* g : hb().split("all")) {
+    for (size_t i = 0; i < g->steps.size(); ++i) {
+      StepDecision d;
+      d.step = static_cast<int>(i);
+      const ObservationVars v;
+      std::mt19937 rng(static_cast<unsigned>(i));
+      const std::string r = write_rationale({g, d, g->steps[i].call, &v, i ? "x" : ""}, rng);
+      EXPECT_GT(r.size(), 20u) << g->id << " step " << i;
+      EXPECT_EQ(r.find('?'), std::string::npos) << g->id << " step " << i << ": " << r;
+    }
+  }
+}
