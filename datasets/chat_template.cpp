@@ -114,15 +114,6 @@ std::vector<std::string> ChatTemplate::special_tokens() {
   return {kImStart, kImEnd, kThinkOpen, kThinkClose, kToolOpen, kToolClose, "<tool_response>", "</tool_response>"};
 }
 
-std::string ChatTemplate::assistant_history_text(const std::string& response) const {
-  if (kind_ == TemplateKind::Full) return response;
-  // compact: keep only the tool block of earlier turns (their reasoning is not needed to act)
-  const size_t b = response.find(kToolOpen);
-  const size_t e = response.find(kToolClose, b == std::string::npos ? 0 : b);
-  if (b == std::string::npos || e == std::string::npos) return response;
-  return response.substr(b, e + 7 - b);
-}
-
 std::vector<ChatMessage> ChatTemplate::messages(const PromptInput& in) const {
   std::vector<ChatMessage> out;
   out.push_back({"system", system_, std::nullopt, ""});
@@ -131,7 +122,7 @@ std::vector<ChatMessage> ChatTemplate::messages(const PromptInput& in) const {
   if (max_history_ > 0 && in.history.size() > static_cast<size_t>(max_history_)) first = in.history.size() - max_history_;
   if (first > 0) out.back().content += "\n(" + std::to_string(first) + " earlier steps not shown)";
   for (size_t i = first; i < in.history.size(); ++i) {
-    out.push_back({"assistant", assistant_history_text(in.history[i].response), std::nullopt, ""});
+    out.push_back({"assistant", in.history[i].response, std::nullopt, ""});
     out.push_back({"tool", in.history[i].observation, std::nullopt, ""});
   }
   return out;

@@ -1,11 +1,14 @@
 // ChatTemplate — the one prompt format shared by dataset, rollout, evaluation and runtime. Two forms:
-//   compact (default for the small embedded model): a one-line system prompt, the query and the retrieved
-//     guideline in the first user turn, past assistant turns as their <tool> block only, observations as
-//     `tool` turns — short, because attention cost grows with the square of the length;
+//   compact (default for the small embedded model): a one-line system prompt and no catalog, the query and
+//     the retrieved guideline in the first user turn, observations as `tool` turns — short, because
+//     attention cost grows with the square of the length;
 //   full (for large pretrained models such as Qwen3): the paper's prefix prompt plus the tool catalog in the
 //     system prompt (Qwen3's "# Tools" layout), past turns with their reasoning, observations as
 //     <tool_response> user turns.
-// Both use ChatML framing (<|im_start|>role\n…<|im_end|>\n). The template version is recorded in datasets.
+// Both use ChatML framing (<|im_start|>role\n…<|im_end|>\n) and keep earlier responses verbatim, so an
+// episode is one append-only sequence: the prompt of step k is a prefix of the prompt of step k+1 (SFT packs
+// a whole episode into one sequence; the runtime keeps its KV cache across steps). Windowing the history
+// (max_history_turns > 0) gives that up. The template version is recorded in datasets.
 #pragma once
 
 #include <optional>
@@ -75,7 +78,6 @@ class ChatTemplate {
 
  private:
   std::string render_message(const ChatMessage& m) const;
-  std::string assistant_history_text(const std::string& response) const;
 
   TemplateKind kind_;
   int max_history_;

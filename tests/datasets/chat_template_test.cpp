@@ -28,9 +28,7 @@ TEST(ChatTemplate, CompactPromptIsChatMlEndingWithAssistantPrefix) {
   EXPECT_EQ(p.rfind("<|im_start|>assistant\n"), p.size() - 22);
   EXPECT_NE(p.find("<|im_start|>user\nTask: scan the right kidney\n\nGuideline: Right kidney"), std::string::npos);
   EXPECT_NE(p.find("<|im_start|>tool\nobservation 0<|im_end|>"), std::string::npos);
-  // compact history keeps only the tool block of earlier turns
-  EXPECT_EQ(p.find("step 0"), std::string::npos);
-  EXPECT_NE(p.find("<tool>{\"name\": \"finish\""), std::string::npos);
+  EXPECT_NE(p.find("<|im_start|>assistant\n<think>step 0</think><tool>{\"name\": \"finish\""), std::string::npos);
   EXPECT_EQ(p.find("\"plan_trajectory\""), std::string::npos) << "compact form has no catalog";
   EXPECT_EQ(t.version(), "russ-compact-v1");
 }
@@ -43,6 +41,19 @@ TEST(ChatTemplate, FullPromptCarriesTheCatalogAndToolResponses) {
   EXPECT_NE(p.find("<|im_start|>user\n<tool_response>\nobservation 1\n</tool_response><|im_end|>"), std::string::npos);
   EXPECT_NE(p.find("step 1"), std::string::npos) << "full form keeps earlier reasoning";
   EXPECT_EQ(t.version(), "russ-full-v1");
+}
+
+TEST(ChatTemplate, EpisodePromptsAreAppendOnly) {
+  for (const char* form : {"compact", "full"}) {
+    ChatTemplate t({form, 0}, catalog().openai_tools());
+    for (size_t k = 0; k + 1 < 4; ++k) {
+      std::string a = t.render_prompt(input(k));
+      const std::string b = t.render_prompt(input(k + 1));
+      // prompt k + its target + the observation turn is a prefix of prompt k+1
+      a += t.render_target(input(k + 1).history[k].response);
+      EXPECT_EQ(b.compare(0, a.size(), a), 0) << form << " step " << k;
+    }
+  }
 }
 
 TEST(ChatTemplate, HistoryWindowKeepsTheMostRecentTurns) {
