@@ -15,7 +15,7 @@ static void score(const std::string& ref_path, const std::string& pred_path) {
   const Document ref_doc = load_document(ref_path);
   ToolCall ref;
   try {
-    ref = ToolCall::from_json(ref_doc.value, ref_path);
+    ref = ToolCall::from_json(ref_doc.value, "the reference");
   } catch (const Error& e) {
     fail(Location{ref_path}, e.bare_message(), "REF must be {\"name\": ..., \"arguments\": {...}}");
   }

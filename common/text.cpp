@@ -85,7 +85,10 @@ std::string closest(const std::string& word, const std::vector<std::string>& can
   std::string best;
   int best_d = 1 << 30;
   for (const auto& c : candidates) {
-    const int d = edit_distance(lower(word), lower(c));
+    const std::string w = lower(word), lc = lower(c);
+    int d = edit_distance(w, lc);
+    // also compare with the candidate's prefix of the same length, so "kidney_rght" finds "kidney_right_flank"
+    if (w.size() >= 4 && lc.size() > w.size()) d = std::min(d, edit_distance(w, lc.substr(0, w.size())) + 1);
     if (d < best_d) {
       best_d = d;
       best = c;
