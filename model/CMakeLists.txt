@@ -1,0 +1,31 @@
+# russ_model: tokenizer (SentencePiece), Qwen3/Llama transformer with LoRA, safetensors + HF/PEFT checkpoints,
+# KV-cache generation with tool-call constrained decoding. The first module that links libtorch.
+find_package(Torch REQUIRED PATHS /usr/lib/x86_64-linux-gnu/cmake/Torch)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
+# Torch's imported targets are directory-scoped; make them visible to the modules, tests and app that link us.
+get_property(russ_torch_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
+foreach(t ${russ_torch_targets})
+  set_target_properties(${t} PROPERTIES IMPORTED_GLOBAL TRUE)
+endforeach()
+
+# SentencePiece lives in its own dlopen()ed module: its bundled protobuf must not meet libtorch's (spm_backend.h).
+add_library(russ_spm MODULE spm_backend.cpp)
+target_include_directories(russ_spm PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(russ_spm PRIVATE PkgConfig::SENTENCEPIECE)
+set_target_properties(russ_spm PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR} PREFIX "lib")
+
+add_library(russ_model
+  model_config.cpp
+  tokenizer.cpp
+  safetensors.cpp
+  tool_constraint.cpp
+  transformer.cpp
+  checkpoint.cpp
+  generate.cpp
+  runtime.cpp
+)
+target_include_directories(russ_model PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(russ_model PUBLIC russ_common ${TORCH_LIBRARIES} PRIVATE ${CMAKE_DL_LIBS})
+target_compile_definitions(russ_model PRIVATE RUSS_SPM_MODULE_PATH="$<TARGET_FILE:russ_spm>")
+add_dependencies(russ_model russ_spm)

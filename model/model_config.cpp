@@ -1,0 +1,142 @@
+// Hugging Face config.json <-> ModelConfig for Qwen3 and Llama (both key spellings of transformers 4.x and 5.x).
+#include "model/model_config.h"
+
+#include "common/error.h"
+#include "common/source_map.h"
+
+namespace russ::model {
+namespace {
+
+template <class T>
+T get_or(const nlohmann::json& j, const char* key, T fallback, const std::string& where) {
+  if (!j.contains(key) || j[key].is_null()) return fallback;
+  try {
+    return j[key].get<T>();
+  } catch (const nlohmann::json::exception&) {
+    fail(Location{where, 0, 0, std::string("/") + key}, std::string("config key '") + key + "' has the wrong type",
+         "compare it with a config.json written by transformers");
+  }
+}
+
+}  // namespace
+
+ModelConfig parse_model_config(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_object()) fail(Location{where}, "a model config must be a JSON object");
+  ModelConfig c;
+  c.original = j;
+  c.model_type = get_or<std::string>(j, "model_type", "", where);
+  if (c.model_type != "qwen3" && c.model_type != "llama")
+    fail(Location{where, 0, 0, "/model_type"}, "unsupported model_type '" + c.model_type + "'",
+         "russ implements the 'qwen3' and 'llama' families");
+  c.qk_norm = c.model_type == "qwen3";
+  c.vocab_size = get_or<int64_t>(j, "vocab_size", -1, where);
+  c.hidden_size = get_or<int64_t>(j, "hidden_size", -1, where);
+  c.intermediate_size = get_or<int64_t>(j, "intermediate_size", -1, where);
+  c.num_hidden_layers = get_or<int64_t>(j, "num_hidden_layers", -1, where);
+  c.num_attention_heads = get_or<int64_t>(j, "num_attention_heads", -1, where);
+  c.num_key_value_heads = get_or<int64_t>(j, "num_key_value_heads", c.num_attention_heads, where);
+  const int64_t default_head_dim = c.num_attention_heads > 0 ? c.hidden_size / c.num_attention_heads : -1;
+  c.head_dim = get_or<int64_t>(j, "head_dim", default_head_dim, where);
+  c.rms_norm_eps = get_or<double>(j, "rms_norm_eps", 1e-6, where);
+  c.max_position_embeddings = get_or<int64_t>(j, "max_position_embeddings", 4096, where);
+  c.tie_word_embeddings = get_or<bool>(j, "tie_word_embeddings", false, where);
+  c.attention_bias = get_or<bool>(j, "attention_bias", false, where);
+  if (get_or<bool>(j, "mlp_bias", false, where))
+    fail(Location{where, 0, 0, "/mlp_bias"}, "mlp_bias=true is not supported", "use a checkpoint without MLP biases");
+  const std::string act = get_or<std::string>(j, "hidden_act", "silu", where);
+  if (act != "silu")
+    fail(Location{where, 0, 0, "/hidden_act"}, "hidden_act '" + act + "' is not supported", "only SwiGLU (silu)");
+
+  // RoPE: top-level rope_theta (4.x) or rope_parameters {rope_type, rope_theta} (5.x); only unscaled RoPE.
+  c.rope_theta = get_or<double>(j, "rope_theta", 10000.0, where);
+  if (j.contains("rope_parameters") && j["rope_parameters"].is_object()) {
+    const auto& rp = j["rope_parameters"];
+    c.rope_theta = get_or<double>(rp, "rope_theta", c.rope_theta, where);
+    const std::string type = get_or<std::string>(rp, "rope_type", "default", where);
+    if (type != "default")
+      fail(Location{where, 0, 0, "/rope_parameters/rope_type"}, "rope_type '" + type + "' is not supported",
+           "russ implements unscaled RoPE only");
+  }
+  if (j.contains("rope_scaling") && !j["rope_scaling"].is_null()) {
+    const auto& rs = j["rope_scaling"];
+    const std::string type = rs.is_object() ? get_or<std::string>(rs, "rope_type", get_or<std::string>(rs, "type", "", where), where) : "";
+    if (type != "default")
+      fail(Location{where, 0, 0, "/rope_scaling"}, "rope_scaling '" + type + "' is not supported",
+           "russ implements unscaled RoPE only");
+  }
+  if (get_or<bool>(j, "use_sliding_window", false, where))
+    fail(Location{where, 0, 0, "/use_sliding_window"}, "sliding-window attention is not supported");
+
+  c.torch_dtype = get_or<std::string>(j, "torch_dtype", get_or<std::string>(j, "dtype", "float32", where), where);
+  auto id_or = [&](const char* key) -> int64_t {
+    if (!j.contains(key) || j[key].is_null()) return -1;
+    if (j[key].is_array()) return j[key].empty() ? -1 : j[key][0].get<int64_t>();
+    return get_or<int64_t>(j, key, -1, where);
+  };
+  c.bos_token_id = id_or("bos_token_id");
+  c.eos_token_id = id_or("eos_token_id");
+  c.pad_token_id = id_or("pad_token_id");
+  validate_model_config(c, where);
+  return c;
+}
+
+void validate_model_config(const ModelConfig& c, const std::string& where) {
+  auto positive = [&](int64_t v, const char* key) {
+    if (v <= 0)
+      fail(Location{where, 0, 0, std::string("/") + key}, std::string("'") + key + "' must be a positive integer",
+           "set it in config.json");
+  };
+  positive(c.vocab_size, "vocab_size");
+  positive(c.hidden_size, "hidden_size");
+  positive(c.intermediate_size, "intermediate_size");
+  positive(c.num_hidden_layers, "num_hidden_layers");
+  positive(c.num_attention_heads, "num_attention_heads");
+  positive(c.num_key_value_heads, "num_key_value_heads");
+  positive(c.head_dim, "head_dim");
+  if (c.head_dim % 2 != 0) fail(Location{where, 0, 0, "/head_dim"}, "head_dim must be even for RoPE");
+  if (c.num_attention_heads % c.num_key_value_heads != 0)
+    fail(Location{where, 0, 0, "/num_key_value_heads"},
+         "num_attention_heads (" + std::to_string(c.num_attention_heads) + ") is not a multiple of num_key_value_heads (" +
+             std::to_string(c.num_key_value_heads) + ")");
+  if (c.torch_dtype != "float32" && c.torch_dtype != "bfloat16" && c.torch_dtype != "float16")
+    fail(Location{where, 0, 0, "/torch_dtype"}, "unsupported dtype '" + c.torch_dtype + "'",
+         "use float32, bfloat16 or float16");
+}
+
+ModelConfig load_model_config(const std::string& path) {
+  const Document doc = load_document(path);
+  return parse_model_config(doc.value, path);
+}
+
+nlohmann::json model_config_to_json(const ModelConfig& c) {
+  nlohmann::json j = c.original.is_object() ? c.original : nlohmann::json::object();
+  j.erase("rope_parameters");
+  j.erase("dtype");
+  j["architectures"] = {c.model_type == "qwen3" ? "Qwen3ForCausalLM" : "LlamaForCausalLM"};
+  j["model_type"] = c.model_type;
+  j["vocab_size"] = c.vocab_size;
+  j["hidden_size"] = c.hidden_size;
+  j["intermediate_size"] = c.intermediate_size;
+  j["num_hidden_layers"] = c.num_hidden_layers;
+  j["num_attention_heads"] = c.num_attention_heads;
+  j["num_key_value_heads"] = c.num_key_value_heads;
+  j["head_dim"] = c.head_dim;
+  j["hidden_act"] = "silu";
+  j["rms_norm_eps"] = c.rms_norm_eps;
+  j["rope_theta"] = c.rope_theta;
+  j["rope_scaling"] = nullptr;
+  j["max_position_embeddings"] = c.max_position_embeddings;
+  j["tie_word_embeddings"] = c.tie_word_embeddings;
+  j["attention_bias"] = c.attention_bias;
+  j["attention_dropout"] = 0.0;
+  j["torch_dtype"] = c.torch_dtype;
+  if (c.model_type == "llama") j["mlp_bias"] = false;
+  if (c.model_type == "qwen3") j["use_sliding_window"] = false;
+  if (c.bos_token_id >= 0) j["bos_token_id"] = c.bos_token_id;
+  if (c.eos_token_id >= 0) j["eos_token_id"] = c.eos_token_id;
+  if (c.pad_token_id >= 0) j["pad_token_id"] = c.pad_token_id;
+  j["use_cache"] = true;
+  return j;
+}
+
+}  // namespace russ::model

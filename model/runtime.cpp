@@ -1,0 +1,29 @@
+// Process-wide threads and allocator settings for libtorch on small CPU machines.
+#include "model/runtime.h"
+
+#include <malloc.h>
+
+#include <cstdlib>
+#include <string>
+
+#include <ATen/Parallel.h>
+
+namespace russ::model {
+
+std::string configure_runtime(const RuntimeOptions& opt) {
+  int threads = opt.threads;
+  if (const char* env = std::getenv("RUSS_THREADS"); env && *env) threads = std::max(1, std::atoi(env));
+  bool tune = opt.tune_malloc;
+  if (const char* env = std::getenv("RUSS_MALLOC_TUNING"); env && *env) tune = std::string(env) != "0";
+  if (tune) {
+    // Keep freed activation buffers in the heap: mmap only above 32 MiB (glibc's maximum), never trim, and grow
+    // the heap in 64 MiB steps. Without this, glibc mmaps/munmaps every large tensor and page-faults it anew.
+    mallopt(M_MMAP_THRESHOLD, 32 * 1024 * 1024);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    mallopt(M_TOP_PAD, 64 * 1024 * 1024);
+  }
+  at::set_num_threads(threads);
+  return "threads=" + std::to_string(threads) + " malloc=" + (tune ? "tuned" : "default");
+}
+
+}  // namespace russ::model

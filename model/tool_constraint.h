@@ -1,0 +1,94 @@
+// ToolCallGrammar: a character-level automaton for the response protocol
+//   <think>free text</think><tool>{"name": "<tool>", "arguments": {...}}</tool>
+// whose JSON part is constrained by the tool catalog's schemas (the OpenAI `tools` array: name, parameters with
+// type / enum / minimum / maximum / maxLength / required / additionalProperties). The constrained decoder feeds it
+// each candidate token's decoded text and masks the tokens it rejects. Torch-free.
+//
+// Deliberate restrictions (what it does not accept, though JSON would): separators are exactly ", " and ": " (the
+// renderer's form), "name" comes before "arguments", numbers have no exponent (at most 10 integer and 6 fraction
+// digits), free strings contain no '<', no properties beyond the schema's (additionalProperties is treated as
+// false), and think text contains no '<' except in "</think>". Schema types: object, string, number, integer,
+// boolean; any of them with enum. Arrays and $ref are rejected at construction with an error.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace russ::model {
+
+struct ToolGrammarOptions {
+  bool start_in_think = false;  // the prompt already ends with "<think>"
+  int max_think_chars = 2000;   // after this many think characters only "</think>" may follow
+  int default_max_string = 256;  // for free strings without maxLength
+};
+
+class ToolCallGrammar {
+ public:
+  // `tools`: the catalog's "tools" array (entries {"type": "function", "function": {...}} or bare {...}).
+  ToolCallGrammar(const nlohmann::json& tools, const ToolGrammarOptions& opt = {});
+
+  struct Frame {
+    uint8_t kind = 0;
+    uint8_t phase = 0;
+    uint8_t len = 0;  // number text length; free string: pending UTF-8 lead byte
+    int16_t node = -1;
+    int32_t pos = 0;  // literal position / string length
+    int32_t lo = 0, hi = 0;  // surviving range of sorted candidates (enums, keys)
+    uint64_t seen = 0;       // object: properties written
+    int32_t key = -1;        // object: property being written; enum: chosen candidate
+    int32_t utf8_left = 0;   // free string: continuation bytes still expected
+    char num[20] = {};
+  };
+  struct State {
+    uint8_t phase = 0;
+    int32_t think_chars = 0;
+    int32_t utf8_left = 0;  // think text: UTF-8 continuation bytes still expected
+    uint8_t utf8_lead = 0;  // lead byte while its first continuation byte is pending
+    int32_t tool = -1;  // index of the chosen tool
+    int32_t depth = 0;
+    std::array<Frame, 8> stack{};
+  };
+
+  State initial() const;
+  // Feeds one byte; false (and `s` unspecified) when the byte cannot continue a valid response.
+  bool feed(State& s, char c) const;
+  bool feed(State& s, std::string_view text) const;
+  // True when the response is complete (after "</tool>"): only end-of-sequence may follow.
+  bool complete(const State& s) const;
+  bool in_tool_block(const State& s) const;
+  // Whole-text check, for tests and validation.
+  bool accepts(std::string_view text) const;
+
+  const std::vector<std::string>& tool_names() const { return tool_names_; }
+
+ private:
+  struct Node {
+    enum Type : uint8_t { Object, String, Number, Integer, Enum } type = String;
+    std::vector<std::string> keys;        // object: JSON-quoted property names, sorted
+    std::vector<int> key_nodes;           // object: value node per key (same order)
+    uint64_t required = 0;                // object: bitmask over keys
+    std::vector<std::string> literals;    // enum: JSON dumps of the allowed values, sorted
+    int max_length = -1, min_length = 0;  // string
+    double minimum = -1e300, maximum = 1e300;  // number / integer
+    bool exclusive_min = false, exclusive_max = false;
+  };
+  int compile(const nlohmann::json& schema, const std::string& where);
+  bool feed_json(State& s, char c) const;
+  void push(State& s, uint8_t kind, int node) const;
+  bool finish_child(State& s) const;  // pops the top frame and notifies the parent
+  bool number_feasible(const Frame& f, const Node& n) const;
+  bool number_complete(const Frame& f, const Node& n) const;
+
+  ToolGrammarOptions opt_;
+  std::vector<Node> nodes_;
+  std::vector<std::string> tool_names_;
+  std::vector<int> tool_params_;  // object node per tool, indexed like the sorted tool-name enum
+  int names_node_ = -1;
+};
+
+}  // namespace russ::model

@@ -1,0 +1,413 @@
+// Qwen3/Llama decoder forward (HF modeling_qwen3.py semantics), LoRA linear layers and the KV-cache path.
+#include "model/transformer.h"
+
+#include <cmath>
+
+#include <ATen/CPUGeneratorImpl.h>
+
+#include "common/error.h"
+
+namespace russ::model {
+
+// ---- small modules -------------------------------------------------------------------------------------------
+
+struct WeightImpl : torch::nn::Module {  // a module holding one "weight" (embed_tokens, lm_head)
+  WeightImpl(int64_t rows, int64_t cols, const torch::TensorOptions& opts) {
+    weight = register_parameter("weight", torch::empty({rows, cols}, opts));
+  }
+  torch::Tensor weight;
+};
+
+struct AttentionImpl : torch::nn::Module {
+  AttentionImpl(const ModelConfig& c, const torch::TensorOptions& o) {
+    q_proj = register_module("q_proj", LoraLinear(c.hidden_size, c.q_dim(), c.attention_bias, o));
+    k_proj = register_module("k_proj", LoraLinear(c.hidden_size, c.kv_dim(), c.attention_bias, o));
+    v_proj = register_module("v_proj", LoraLinear(c.hidden_size, c.kv_dim(), c.attention_bias, o));
+    o_proj = register_module("o_proj", LoraLinear(c.q_dim(), c.hidden_size, c.attention_bias, o));
+    if (c.qk_norm) {
+      q_norm = register_module("q_norm", RMSNorm(c.head_dim, c.rms_norm_eps, o));
+      k_norm = register_module("k_norm", RMSNorm(c.head_dim, c.rms_norm_eps, o));
+    }
+  }
+  LoraLinear q_proj{nullptr}, k_proj{nullptr}, v_proj{nullptr}, o_proj{nullptr};
+  RMSNorm q_norm{nullptr}, k_norm{nullptr};
+};
+
+struct MlpImpl : torch::nn::Module {
+  MlpImpl(const ModelConfig& c, const torch::TensorOptions& o) {
+    gate_proj = register_module("gate_proj", LoraLinear(c.hidden_size, c.intermediate_size, false, o));
+    up_proj = register_module("up_proj", LoraLinear(c.hidden_size, c.intermediate_size, false, o));
+    down_proj = register_module("down_proj", LoraLinear(c.intermediate_size, c.hidden_size, false, o));
+  }
+  torch::Tensor forward(const torch::Tensor& x) {
+    return down_proj->forward(torch::silu(gate_proj->forward(x)) * up_proj->forward(x));
+  }
+  LoraLinear gate_proj{nullptr}, up_proj{nullptr}, down_proj{nullptr};
+};
+
+struct DecoderLayerImpl : torch::nn::Module {
+  DecoderLayerImpl(const ModelConfig& c, const torch::TensorOptions& o) {
+    self_attn = register_module("self_attn", std::make_shared<AttentionImpl>(c, o));
+    mlp = register_module("mlp", std::make_shared<MlpImpl>(c, o));
+    input_layernorm = register_module("input_layernorm", RMSNorm(c.hidden_size, c.rms_norm_eps, o));
+    post_attention_layernorm = register_module("post_attention_layernorm", RMSNorm(c.hidden_size, c.rms_norm_eps, o));
+  }
+  std::shared_ptr<AttentionImpl> self_attn;
+  std::shared_ptr<MlpImpl> mlp;
+  RMSNorm input_layernorm{nullptr}, post_attention_layernorm{nullptr};
+};
+
+struct DecoderModelImpl : torch::nn::Module {
+  DecoderModelImpl(const ModelConfig& c, const torch::TensorOptions& o) {
+    embed_tokens = register_module("embed_tokens", std::make_shared<WeightImpl>(c.vocab_size, c.hidden_size, o));
+    layers = register_module("layers", torch::nn::ModuleList());
+    for (int64_t i = 0; i < c.num_hidden_layers; ++i) {
+      auto layer = std::make_shared<DecoderLayerImpl>(c, o);
+      layers->push_back(layer);
+      layer_ptrs.push_back(layer);
+    }
+    norm = register_module("norm", RMSNorm(c.hidden_size, c.rms_norm_eps, o));
+  }
+  std::shared_ptr<WeightImpl> embed_tokens;
+  torch::nn::ModuleList layers{nullptr};
+  std::vector<std::shared_ptr<DecoderLayerImpl>> layer_ptrs;
+  RMSNorm norm{nullptr};
+};
+
+// ---- LoRA linear -----------------------------------------------------------------------------------------------
+
+double LoraConfig::scaling() const { return use_rslora ? alpha / std::sqrt(double(r)) : alpha / double(r); }
+
+LoraLinearImpl::LoraLinearImpl(int64_t in, int64_t out, bool with_bias, const torch::TensorOptions& opts)
+    : in_features(in), out_features(out) {
+  weight = register_parameter("weight", torch::empty({out, in}, opts));
+  if (with_bias) bias = register_parameter("bias", torch::zeros({out}, opts));
+}
+
+torch::Tensor LoraLinearImpl::forward(const torch::Tensor& x) {
+  torch::Tensor y = torch::nn::functional::linear(x, weight, bias);
+  if (lora_A.defined() && adapter_enabled && !merged) {
+    const torch::Tensor xd = (dropout > 0.0 && is_training()) ? torch::dropout(x, dropout, true) : x;
+    y = torch::add(y, torch::nn::functional::linear(torch::nn::functional::linear(xd, lora_A), lora_B), scaling);
+  }
+  return y;
+}
+
+void LoraLinearImpl::add_adapter(const LoraConfig& cfg) {
+  if (has_adapter()) fail("a LoRA adapter is already attached to this layer");
+  torch::NoGradGuard no_grad;
+  const auto opts = weight.options().requires_grad(false);
+  const double bound = 1.0 / std::sqrt(double(in_features));  // kaiming_uniform(a=sqrt(5))
+  lora_A = register_parameter("lora_A", torch::empty({cfg.r, in_features}, opts).uniform_(-bound, bound));
+  lora_B = register_parameter("lora_B", torch::zeros({out_features, cfg.r}, opts));
+  scaling = cfg.scaling();
+  dropout = cfg.dropout;
+}
+
+void LoraLinearImpl::merge() {
+  if (!has_adapter() || merged) return;
+  torch::NoGradGuard no_grad;
+  weight.add_(torch::mm(lora_B, lora_A).to(weight.scalar_type()), scaling);
+  merged = true;
+}
+
+void LoraLinearImpl::unmerge() {
+  if (!has_adapter() || !merged) return;
+  torch::NoGradGuard no_grad;
+  weight.sub_(torch::mm(lora_B, lora_A).to(weight.scalar_type()), scaling);
+  merged = false;
+}
+
+// ---- RMSNorm ---------------------------------------------------------------------------------------------------
+
+RMSNormImpl::RMSNormImpl(int64_t dim, double eps_, const torch::TensorOptions& opts) : eps(eps_) {
+  weight = register_parameter("weight", torch::ones({dim}, opts));
+}
+
+torch::Tensor RMSNormImpl::forward(const torch::Tensor& x) {
+  // HF: variance in fp32, normalise, cast back to the input dtype, then scale by the weight.
+  if (x.scalar_type() == torch::kFloat32) return x * torch::rsqrt(x.pow(2).mean(-1, true) + eps) * weight;
+  const torch::Tensor xf = x.to(torch::kFloat32);
+  return (xf * torch::rsqrt(xf.pow(2).mean(-1, true) + eps)).to(x.scalar_type()) * weight;
+}
+
+// ---- CausalLM --------------------------------------------------------------------------------------------------
+
+namespace {
+
+double mask_value(torch::ScalarType t) { return t == torch::kFloat16 ? -65504.0 : -1e30; }
+
+// x [B, L, H, D]; cos [b, L, 1, D]; sin_half [b, L, 1, D/2]. x·cos + rotate_half(x)·sin with
+// rotate_half(x) = cat(-x2, x1) and sin = cat(s, s), written as two in-place half updates.
+torch::Tensor apply_rope(const torch::Tensor& x, const torch::Tensor& cos, const torch::Tensor& sin_half) {
+  const int64_t h = x.size(-1) / 2;
+  torch::Tensor out = x * cos;
+  out.narrow(-1, 0, h).addcmul_(x.narrow(-1, h, h), sin_half, -1);
+  out.narrow(-1, h, h).addcmul_(x.narrow(-1, 0, h), sin_half, 1);
+  return out;
+}
+
+torch::Tensor attention(AttentionImpl& a, const ModelConfig& c, const torch::Tensor& h, const torch::Tensor& cos,
+                        const torch::Tensor& sin_half, const torch::Tensor& mask, KvCache* cache, size_t layer) {
+  const int64_t B = h.size(0), L = h.size(1), H = c.num_attention_heads, KV = c.num_key_value_heads, D = c.head_dim;
+  const int64_t G = H / KV;
+  torch::Tensor q = a.q_proj->forward(h).view({B, L, H, D});
+  torch::Tensor k = a.k_proj->forward(h).view({B, L, KV, D});
+  torch::Tensor v = a.v_proj->forward(h).view({B, L, KV, D});
+  if (c.qk_norm) {
+    q = a.q_norm->forward(q);
+    k = a.k_norm->forward(k);
+  }
+  q = apply_rope(q, cos, sin_half).transpose(1, 2);  // [B, H, L, D]
+  k = apply_rope(k, cos, sin_half).transpose(1, 2);  // [B, KV, L, D]
+  v = v.transpose(1, 2);
+  if (cache) {
+    cache->k[layer].narrow(2, cache->length, L).copy_(k);
+    cache->v[layer].narrow(2, cache->length, L).copy_(v);
+    k = cache->k[layer].narrow(2, 0, cache->length + L);
+    v = cache->v[layer].narrow(2, 0, cache->length + L);
+  }
+  const int64_t S = k.size(2);
+  // GQA without repeating K/V: query head h uses kv head h / G, so group the G query heads of a kv head as rows.
+  const torch::Tensor qg = (q * (1.0 / std::sqrt(double(D)))).reshape({B, KV, G * L, D});
+  torch::Tensor scores = torch::matmul(qg, k.transpose(2, 3));  // [B, KV, G*L, S]
+  if (mask.defined()) scores = scores.view({B, KV, G, L, S}).add_(mask.unsqueeze(1)).view({B, KV, G * L, S});
+  const torch::Tensor probs = scores.scalar_type() == torch::kFloat32
+                                  ? torch::softmax(scores, -1)
+                                  : torch::softmax(scores, -1, torch::kFloat32).to(scores.scalar_type());
+  const torch::Tensor out = torch::matmul(probs, v).view({B, H, L, D}).transpose(1, 2).reshape({B, L, H * D});
+  return a.o_proj->forward(out);
+}
+
+}  // namespace
+
+CausalLMImpl::CausalLMImpl(const ModelConfig& cfg, const torch::TensorOptions& opts) : cfg_(cfg) {
+  validate_model_config(cfg_, "<model config>");
+  model_ = register_module("model", std::make_shared<DecoderModelImpl>(cfg_, opts));
+  if (!cfg_.tie_word_embeddings)
+    lm_head_weight_ = register_module("lm_head", std::make_shared<WeightImpl>(cfg_.vocab_size, cfg_.hidden_size, opts))
+                          ->weight;
+  init_weights(0);
+}
+
+const torch::Tensor& CausalLMImpl::embed_weight() const { return model_->embed_tokens->weight; }
+
+void CausalLMImpl::init_weights(uint64_t seed, double std) {
+  torch::NoGradGuard no_grad;
+  auto gen = at::detail::createCPUGenerator(seed);  // local: never reseeds the global generator
+  for (auto& p : named_parameters()) {
+    const std::string& n = p.key();
+    if (n.find("lora_") != std::string::npos) continue;
+    if (n.find("norm") != std::string::npos) p.value().fill_(1.0);
+    else if (n.size() >= 4 && n.compare(n.size() - 4, 4, "bias") == 0) p.value().zero_();
+    else p.value().copy_(torch::empty(p.value().sizes(), torch::kFloat32).normal_(0.0, std, gen));
+  }
+}
+
+std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& positions, int64_t len) {
+  const int64_t need = positions.defined() ? positions.max().item<int64_t>() + 1 : len;
+  const int64_t D = cfg_.head_dim;
+  if (!rope_cos_.defined() || rope_cos_.size(0) < need || rope_cos_.scalar_type() != dtype() ||
+      rope_cos_.device() != device()) {
+    // Tables are constants: build them outside inference mode so training may save them for backward.
+    c10::InferenceMode normal_mode(false);
+    torch::NoGradGuard no_grad;
+    const int64_t n = std::max<int64_t>({need, 2 * (rope_cos_.defined() ? rope_cos_.size(0) : 0), 256});
+    const auto f32 = torch::TensorOptions().dtype(torch::kFloat32).device(device());
+    const torch::Tensor inv_freq =
+        1.0 / torch::pow(cfg_.rope_theta, torch::arange(0, D, 2, f32.dtype(torch::kInt64)).to(torch::kFloat32) / double(D));
+    const torch::Tensor freqs = torch::outer(torch::arange(n, f32.dtype(torch::kInt64)).to(torch::kFloat32), inv_freq);
+    rope_cos_ = torch::cat({freqs, freqs}, -1).cos().to(dtype());
+    rope_sin_ = freqs.sin().to(dtype());  // the half table: sin(cat(f, f)) repeats it
+  }
+  if (!positions.defined())
+    return {rope_cos_.narrow(0, 0, len).view({1, len, 1, D}), rope_sin_.narrow(0, 0, len).view({1, len, 1, D / 2})};
+  const int64_t B = positions.size(0), L = positions.size(1);
+  const torch::Tensor flat = positions.reshape({-1});
+  return {rope_cos_.index_select(0, flat).view({B, L, 1, D}), rope_sin_.index_select(0, flat).view({B, L, 1, D / 2})};
+}
+
+torch::Tensor CausalLMImpl::run(const torch::Tensor& ids, const torch::Tensor& positions, const torch::Tensor& mask,
+                                KvCache* cache) {
+  if (ids.dim() != 2) fail("model input ids must be [batch, length]");
+  const int64_t L = ids.size(1);
+  auto [cos, sin_half] = rope(positions, L);
+  torch::Tensor x = torch::embedding(embed_weight(), ids);
+  for (size_t i = 0; i < model_->layer_ptrs.size(); ++i) {
+    DecoderLayerImpl& layer = *model_->layer_ptrs[i];
+    x = x + attention(*layer.self_attn, cfg_, layer.input_layernorm->forward(x), cos, sin_half, mask, cache, i);
+    x = x + layer.mlp->forward(layer.post_attention_layernorm->forward(x));
+  }
+  return model_->norm->forward(x);
+}
+
+torch::Tensor CausalLMImpl::hidden_states(const torch::Tensor& ids, const torch::Tensor& attention_mask) {
+  const int64_t L = ids.size(1);
+  const auto bool_opts = torch::TensorOptions().dtype(torch::kBool).device(ids.device());
+  const torch::Tensor causal = torch::ones({L, L}, bool_opts).tril();
+  if (!attention_mask.defined()) {
+    const torch::Tensor mask =
+        L > 1 ? torch::zeros({L, L}, embed_weight().options().requires_grad(false))
+                    .masked_fill_(causal.logical_not(), mask_value(dtype()))
+                    .view({1, 1, L, L})
+              : torch::Tensor();
+    return run(ids, {}, mask, nullptr);
+  }
+  const torch::Tensor valid = attention_mask.to(torch::kBool);
+  const torch::Tensor positions = (valid.to(torch::kInt64).cumsum(1) - 1).clamp_min(0);
+  const torch::Tensor allowed = causal.unsqueeze(0) & valid.unsqueeze(1);  // [B, L(query), L(key)]
+  const torch::Tensor mask = torch::zeros(allowed.sizes(), embed_weight().options().requires_grad(false))
+                                 .masked_fill_(allowed.logical_not(), mask_value(dtype()))
+                                 .unsqueeze(1);
+  return run(ids, positions, mask, nullptr);
+}
+
+torch::Tensor CausalLMImpl::logits(const torch::Tensor& hidden) {
+  return torch::nn::functional::linear(hidden, cfg_.tie_word_embeddings ? embed_weight() : lm_head_weight_);
+}
+
+torch::Tensor CausalLMImpl::forward(const torch::Tensor& ids, const torch::Tensor& attention_mask) {
+  return logits(hidden_states(ids, attention_mask));
+}
+
+KvCache CausalLMImpl::new_cache(int64_t batch, int64_t capacity) const {
+  KvCache c;
+  c.batch = batch;
+  c.capacity = capacity;
+  const auto opts = embed_weight().options().requires_grad(false);
+  for (int64_t i = 0; i < cfg_.num_hidden_layers; ++i) {
+    c.k.push_back(torch::empty({batch, cfg_.num_key_value_heads, capacity, cfg_.head_dim}, opts));
+    c.v.push_back(torch::empty({batch, cfg_.num_key_value_heads, capacity, cfg_.head_dim}, opts));
+  }
+  c.key_valid = torch::zeros({batch, capacity}, opts.dtype(torch::kBool));
+  c.next_pos = torch::zeros({batch}, opts.dtype(torch::kInt64));
+  return c;
+}
+
+torch::Tensor CausalLMImpl::forward_cached(const torch::Tensor& ids, KvCache& cache, const torch::Tensor& attention_mask) {
+  const int64_t B = ids.size(0), L = ids.size(1), past = cache.length, S = past + L;
+  if (B != cache.batch) fail("KV cache was made for batch " + std::to_string(cache.batch) + ", got " + std::to_string(B));
+  if (S > cache.capacity)
+    fail("KV cache capacity " + std::to_string(cache.capacity) + " exceeded (" + std::to_string(S) + " tokens)",
+         "allocate the cache with room for prompt + max_new_tokens");
+  torch::Tensor valid;
+  if (attention_mask.defined()) {
+    valid = attention_mask.to(torch::kBool);
+    if (!cache.any_padding && !valid.all().item<bool>()) cache.any_padding = true;
+  } else {
+    valid = torch::ones({B, L}, ids.options().dtype(torch::kBool));
+  }
+  const torch::Tensor positions = (cache.next_pos.unsqueeze(1) + valid.to(torch::kInt64).cumsum(1) - 1).clamp_min(0);
+  cache.key_valid.narrow(1, past, L).copy_(valid);
+  cache.next_pos.add_(valid.sum(1));
+  torch::Tensor mask;
+  if (L > 1 || cache.any_padding) {
+    const auto i64 = ids.options().dtype(torch::kInt64);
+    const torch::Tensor causal =
+        torch::arange(S, i64).unsqueeze(0) <= (torch::arange(L, i64) + past).unsqueeze(1);  // [L, S]
+    const torch::Tensor allowed = causal.unsqueeze(0) & cache.key_valid.narrow(1, 0, S).unsqueeze(1);  // [B, L, S]
+    mask = torch::zeros(allowed.sizes(), embed_weight().options().requires_grad(false))
+               .masked_fill_(allowed.logical_not(), mask_value(dtype()))
+               .unsqueeze(1);
+  }
+  torch::Tensor hidden = run(ids, positions, mask, &cache);
+  cache.length = S;
+  return hidden;
+}
+
+// ---- LoRA management -------------------------------------------------------------------------------------------
+
+std::vector<std::pair<std::string, LoraLinear>> CausalLMImpl::linear_layers() const {
+  std::vector<std::pair<std::string, LoraLinear>> out;
+  for (size_t i = 0; i < model_->layer_ptrs.size(); ++i) {
+    const auto& l = *model_->layer_ptrs[i];
+    const std::string p = "model.layers." + std::to_string(i) + ".";
+    out.emplace_back(p + "self_attn.q_proj", l.self_attn->q_proj);
+    out.emplace_back(p + "self_attn.k_proj", l.self_attn->k_proj);
+    out.emplace_back(p + "self_attn.v_proj", l.self_attn->v_proj);
+    out.emplace_back(p + "self_attn.o_proj", l.self_attn->o_proj);
+    out.emplace_back(p + "mlp.gate_proj", l.mlp->gate_proj);
+    out.emplace_back(p + "mlp.up_proj", l.mlp->up_proj);
+    out.emplace_back(p + "mlp.down_proj", l.mlp->down_proj);
+  }
+  return out;
+}
+
+void CausalLMImpl::add_lora(const LoraConfig& cfg) {
+  if (has_lora_) fail("the model already has LoRA adapters", "load or add adapters once per model");
+  if (cfg.r <= 0) fail("LoRA rank r must be positive");
+  static const std::vector<std::string> known = {"q_proj", "k_proj", "v_proj", "o_proj", "gate_proj", "up_proj", "down_proj"};
+  for (const auto& t : cfg.target_modules)
+    if (std::find(known.begin(), known.end(), t) == known.end())
+      fail("unknown LoRA target module '" + t + "'", "choose among q_proj, k_proj, v_proj, o_proj, gate_proj, up_proj, down_proj");
+  for (auto& p : parameters()) p.set_requires_grad(false);
+  for (auto& [path, lin] : linear_layers()) {
+    const std::string leaf = path.substr(path.rfind('.') + 1);
+    if (std::find(cfg.target_modules.begin(), cfg.target_modules.end(), leaf) == cfg.target_modules.end()) continue;
+    lin->add_adapter(cfg);
+    lin->lora_A.set_requires_grad(true);
+    lin->lora_B.set_requires_grad(true);
+  }
+  lora_cfg_ = cfg;
+  has_lora_ = true;
+  adapters_enabled_ = true;
+  merged_ = false;
+}
+
+void CausalLMImpl::set_adapters_enabled(bool on) {
+  if (!has_lora_) fail("the model has no LoRA adapters to switch");
+  if (merged_ && !on) fail("cannot switch adapters off while they are merged", "call unmerge_lora() first");
+  for (auto& [path, lin] : linear_layers()) lin->adapter_enabled = on;
+  adapters_enabled_ = on;
+}
+
+void CausalLMImpl::merge_lora() {
+  if (!has_lora_) fail("the model has no LoRA adapters to merge");
+  for (auto& [path, lin] : linear_layers()) lin->merge();
+  merged_ = true;
+}
+
+void CausalLMImpl::unmerge_lora() {
+  if (!has_lora_) fail("the model has no LoRA adapters to unmerge");
+  for (auto& [path, lin] : linear_layers()) lin->unmerge();
+  merged_ = false;
+}
+
+std::vector<torch::Tensor> CausalLMImpl::lora_parameters() const {
+  std::vector<torch::Tensor> out;
+  for (auto& [path, lin] : linear_layers())
+    if (lin->has_adapter()) {
+      out.push_back(lin->lora_A);
+      out.push_back(lin->lora_B);
+    }
+  return out;
+}
+
+std::vector<std::pair<std::string, torch::Tensor>> CausalLMImpl::hf_state() const {
+  std::vector<std::pair<std::string, torch::Tensor>> out;
+  for (const auto& p : named_parameters())
+    if (p.key().find(".lora_") == std::string::npos) out.emplace_back(p.key(), p.value());
+  return out;
+}
+
+int64_t CausalLMImpl::num_parameters() const {
+  int64_t n = 0;
+  for (const auto& p : parameters()) n += p.numel();
+  return n;
+}
+
+torch::ScalarType dtype_from_name(const std::string& name) {
+  if (name == "float32" || name == "fp32" || name == "F32") return torch::kFloat32;
+  if (name == "bfloat16" || name == "bf16" || name == "BF16") return torch::kBFloat16;
+  if (name == "float16" || name == "fp16" || name == "F16") return torch::kFloat16;
+  fail("unknown dtype '" + name + "'", "use float32, bfloat16 or float16");
+}
+
+std::string dtype_name(torch::ScalarType t) {
+  if (t == torch::kFloat32) return "float32";
+  if (t == torch::kBFloat16) return "bfloat16";
+  if (t == torch::kFloat16) return "float16";
+  fail(std::string("unsupported tensor dtype ") + c10::toString(t));
+}
+
+}  // namespace russ::model

@@ -1,0 +1,13 @@
+# Model-core tests: tokenizer, safetensors, transformer parity / KV cache / LoRA, checkpoints, generation.
+if(NOT TARGET russ_model)  # RUSS_WITH_TORCH=OFF
+  return()
+endif()
+russ_add_test(model SOURCES
+  test_util.cpp
+  tokenizer_test.cpp
+  safetensors_test.cpp
+  transformer_test.cpp
+  checkpoint_test.cpp
+  generation_test.cpp
+  tool_constraint_test.cpp
+  LIBS russ_model)

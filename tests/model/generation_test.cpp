@@ -1,0 +1,175 @@
+// Generation: cached decoding equals recomputation, batching does not change results, log-probs are those of the
+// policy, sampling options behave, stop strings cut, and constrained decoding of a random model yields only
+// schema-valid tool calls.
+#include <gtest/gtest.h>
+
+#include "common/error.h"
+#include "model/generate.h"
+#include "tests/model/test_util.h"
+
+using namespace russ::model;
+using russ::model::testing::handbook_tools;
+using russ::model::testing::protocol_tokenizer;
+using russ::model::testing::tiny_config;
+
+namespace {
+
+CausalLM random_model(int64_t vocab = 128, uint64_t seed = 1, double std = 0.3) {
+  CausalLM m(tiny_config("qwen3", vocab));
+  m->init_weights(seed, std);
+  m->eval();
+  return m;
+}
+
+// Greedy decoding by recomputing the whole sequence each step (no cache).
+std::vector<int> greedy_recompute(CausalLM& m, std::vector<int> ids, int n) {
+  torch::NoGradGuard g;
+  std::vector<int> out;
+  for (int i = 0; i < n; ++i) {
+    torch::Tensor t = torch::tensor(std::vector<int64_t>(ids.begin(), ids.end())).unsqueeze(0);
+    const int next = m->forward(t)[0][-1].argmax().item<int>();
+    out.push_back(next);
+    ids.push_back(next);
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Generation, CachedGreedyDecodingEqualsRecomputation) {
+  CausalLM m = random_model();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 20;
+  opt.eos_ids = {-1};
+  const std::vector<int> prompt = {5, 17, 3, 99, 42};
+  const auto out = gen.generate({prompt}, opt);
+  EXPECT_EQ(out[0].tokens, greedy_recompute(m, prompt, 20));
+  EXPECT_EQ(out[0].finish_reason, "length");
+}
+
+TEST(Generation, BatchedPromptsOfDifferentLengthsMatchOneAtATime) {
+  CausalLM m = random_model();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 12;
+  opt.eos_ids = {-1};
+  const std::vector<std::vector<int>> prompts = {{1, 2, 3, 4, 5, 6, 7}, {9}, {10, 11, 12}};
+  const auto batched = gen.generate(prompts, opt);
+  for (size_t i = 0; i < prompts.size(); ++i) {
+    const auto single = gen.generate({prompts[i]}, opt);
+    EXPECT_EQ(batched[i].tokens, single[0].tokens) << "row " << i;
+    for (size_t t = 0; t < single[0].logprobs.size(); ++t)
+      EXPECT_NEAR(batched[i].logprobs[t], single[0].logprobs[t], 1e-4) << "row " << i << " step " << t;
+  }
+}
+
+TEST(Generation, LogProbsAreThoseOfTheTemperatureScaledPolicy) {
+  CausalLM m = random_model();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 10;
+  opt.temperature = 0.7;
+  opt.seed = 11;
+  opt.eos_ids = {-1};
+  const std::vector<int> prompt = {3, 1, 4, 1, 5};
+  const auto out = gen.generate({prompt}, opt)[0];
+  std::vector<int64_t> all(prompt.begin(), prompt.end());
+  all.insert(all.end(), out.tokens.begin(), out.tokens.end());
+  torch::NoGradGuard g;
+  const torch::Tensor lp = torch::log_softmax(m->forward(torch::tensor(all).unsqueeze(0))[0] / 0.7, -1);
+  for (size_t t = 0; t < out.tokens.size(); ++t)
+    EXPECT_NEAR(out.logprobs[t], lp[prompt.size() - 1 + t][out.tokens[t]].item<float>(), 1e-4) << t;
+}
+
+TEST(Generation, SamplingIsSeededAndTopKOneOrTinyTopPIsGreedy) {
+  CausalLM m = random_model();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 15;
+  opt.eos_ids = {-1};
+  const auto greedy = gen.generate({{7, 8, 9}}, opt)[0].tokens;
+  opt.temperature = 1.0;
+  opt.seed = 1;
+  const auto s1 = gen.generate({{7, 8, 9}}, opt)[0].tokens;
+  EXPECT_EQ(s1, gen.generate({{7, 8, 9}}, opt)[0].tokens);
+  opt.seed = 2;
+  EXPECT_NE(s1, gen.generate({{7, 8, 9}}, opt)[0].tokens);
+  opt.top_k = 1;
+  EXPECT_EQ(gen.generate({{7, 8, 9}}, opt)[0].tokens, greedy);
+  opt.top_k = 0;
+  opt.top_p = 1e-6;
+  EXPECT_EQ(gen.generate({{7, 8, 9}}, opt)[0].tokens, greedy);
+}
+
+TEST(Generation, StopsAtEndOfSequenceIds) {
+  CausalLM m = random_model();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 20;
+  opt.eos_ids = {-1};
+  const auto free_run = gen.generate({{1, 2}}, opt)[0].tokens;
+  opt.eos_ids = {free_run[3]};
+  const auto out = gen.generate({{1, 2}}, opt)[0];
+  EXPECT_EQ(out.finish_reason, "eos");
+  EXPECT_EQ(out.tokens.back(), free_run[3]);
+  EXPECT_LE(out.tokens.size(), 4u);
+}
+
+TEST(Generation, ConstrainedDecodingOfARandomModelYieldsOnlySchemaValidCalls) {
+  const Tokenizer& tok = protocol_tokenizer();
+  const auto tools = handbook_tools();
+  CausalLM m = random_model(tok.vocab_size(), 3, 0.5);
+  Generator gen(m, &tok, tools);
+  GenerationOptions opt;
+  opt.max_new_tokens = 600;
+  opt.temperature = 1.0;
+  opt.constrained = true;
+  opt.grammar.max_think_chars = 40;
+  const std::vector<int> prompt = tok.encode("<|im_start|>assistant\n");
+  std::set<std::string> names;
+  for (uint64_t seed : {1, 2, 3}) {
+    opt.seed = seed;
+    const auto outs = gen.generate(std::vector<std::vector<int>>(6, prompt), opt);
+    for (const auto& o : outs) {
+      ASSERT_EQ(o.finish_reason, "eos") << o.text;
+      const auto open = o.text.find("</think><tool>"), close = o.text.rfind("</tool>");
+      ASSERT_EQ(o.text.rfind("<think>", 0), 0u) << o.text;
+      ASSERT_NE(open, std::string::npos) << o.text;
+      ASSERT_EQ(close + 7, o.text.size()) << o.text;
+      const std::string json = o.text.substr(open + 14, close - open - 14);
+      nlohmann::json call;
+      ASSERT_NO_THROW(call = nlohmann::json::parse(json)) << json;
+      EXPECT_EQ(russ::model::testing::schema_violation(tools, call), "") << json;
+      names.insert(call["name"].get<std::string>());
+      // SentencePiece's own decoding of the tokens (minus the end-of-turn id) has the same tool block.
+      const std::string decoded = tok.decode(std::vector<int>(o.tokens.begin(), o.tokens.end() - 1));
+      EXPECT_EQ(decoded.substr(decoded.find("</think>")), o.text.substr(open));
+    }
+  }
+  EXPECT_GE(names.size(), 2u) << "a random policy should reach several tools";
+}
+
+TEST(Generation, StopStringsCutTheText) {
+  const Tokenizer& tok = protocol_tokenizer();
+  CausalLM m = random_model(tok.vocab_size(), 3, 0.5);
+  Generator gen(m, &tok, handbook_tools());
+  GenerationOptions opt;
+  opt.max_new_tokens = 200;
+  opt.temperature = 1.0;
+  opt.constrained = true;
+  opt.grammar.max_think_chars = 10;
+  opt.stop = {"</think>"};
+  const auto o = gen.generate({tok.encode("<|im_start|>assistant\n")}, opt)[0];
+  EXPECT_EQ(o.finish_reason, "stop");
+  EXPECT_EQ(o.text.rfind("<think>", 0), 0u);
+  EXPECT_EQ(o.text.find("</think>"), std::string::npos);
+}
+
+TEST(Generation, ConstrainedModeNeedsTheCatalog) {
+  CausalLM m = random_model();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.constrained = true;
+  EXPECT_THROW(gen.generate({{1}}, opt), russ::Error);
+}

@@ -1,0 +1,209 @@
+// Transformer: parity with the reference forward (Qwen3, Llama), KV-cache decoding == full forward (also for
+// left-padded batches), and the LoRA contract (merged == unmerged, adapters off == base, gradients only on LoRA).
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "common/error.h"
+#include "model/checkpoint.h"
+#include "model/transformer.h"
+#include "tests/model/test_util.h"
+
+using namespace russ::model;
+using russ::model::testing::tiny_config;
+
+namespace {
+
+double max_abs(const torch::Tensor& a, const torch::Tensor& b) { return (a - b).abs().max().item<double>(); }
+
+CausalLM random_model(const ModelConfig& c, uint64_t seed = 1, double std = 0.2) {
+  CausalLM m(c);
+  m->init_weights(seed, std);
+  m->eval();
+  return m;
+}
+
+// Gives every LoRA B a non-zero value so the adapters change the output.
+void randomize_lora(CausalLM& m, uint64_t seed) {
+  torch::NoGradGuard g;
+  torch::manual_seed(seed);
+  for (auto& p : m->lora_parameters()) p.normal_(0.0, 0.1);
+}
+
+void check_parity(const std::string& name) {
+  const std::string dir = std::string(RUSS_TEST_DATA) + "/model/" + name;
+  CausalLM m = load_pretrained(dir);
+  std::ifstream in(dir + "/expected_logits.json");
+  const auto ref = nlohmann::json::parse(in);
+  const auto ids_v = ref["ids"].get<std::vector<std::vector<int64_t>>>();
+  const int64_t B = ids_v.size(), L = ids_v[0].size();
+  torch::Tensor ids = torch::empty({B, L}, torch::kInt64);
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t i = 0; i < L; ++i) ids[b][i] = ids_v[b][i];
+  const auto exp_v = ref["logits"].get<std::vector<std::vector<std::vector<float>>>>();
+  torch::Tensor expected = torch::empty({B, L, m->config().vocab_size});
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t i = 0; i < L; ++i) expected[b][i] = torch::tensor(exp_v[b][i]);
+  torch::NoGradGuard g;
+  const torch::Tensor logits = m->forward(ids);
+  EXPECT_GT(expected.abs().max().item<double>(), 0.5) << "fixture logits are too flat to test anything";
+  EXPECT_LE(max_abs(logits, expected), 1e-4) << name;
+}
+
+}  // namespace
+
+TEST(Transformer, Qwen3LogitsMatchTheReferenceForward) { check_parity("tiny_qwen3"); }
+
+TEST(Transformer, LlamaShardedBf16CheckpointMatchesTheReferenceForward) { check_parity("tiny_llama"); }
+
+TEST(Transformer, KvCacheDecodingGivesTheFullForwardLogits) {
+  for (const std::string type : {"qwen3", "llama"}) {
+    CausalLM m = random_model(tiny_config(type));
+    torch::NoGradGuard g;
+    const torch::Tensor ids = torch::randint(0, 128, {2, 12}, torch::kInt64);
+    const torch::Tensor full = m->forward(ids);
+    KvCache cache = m->new_cache(2, 16);
+    std::vector<torch::Tensor> steps = {m->logits(m->forward_cached(ids.narrow(1, 0, 5), cache))};  // chunked prefill
+    for (int64_t t = 5; t < 12; ++t) steps.push_back(m->logits(m->forward_cached(ids.narrow(1, t, 1), cache)));
+    EXPECT_LE(max_abs(torch::cat(steps, 1), full), 1e-5) << type;
+  }
+}
+
+TEST(Transformer, LeftPaddedBatchMatchesEachRowAlone) {
+  CausalLM m = random_model(tiny_config());
+  torch::NoGradGuard g;
+  const torch::Tensor a = torch::randint(0, 128, {1, 9}, torch::kInt64);
+  const torch::Tensor b = torch::randint(0, 128, {1, 5}, torch::kInt64);
+  torch::Tensor ids = torch::zeros({2, 9}, torch::kInt64), mask = torch::zeros({2, 9}, torch::kInt64);
+  ids[0] = a[0];
+  mask[0].fill_(1);
+  ids[1].narrow(0, 4, 5).copy_(b[0]);
+  mask[1].narrow(0, 4, 5).fill_(1);
+  // Full forward with the mask, and cached decoding of two more tokens per row.
+  const torch::Tensor batched = m->forward(ids, mask);
+  EXPECT_LE(max_abs(batched[0], m->forward(a)[0]), 1e-5);
+  EXPECT_LE(max_abs(batched[1].narrow(0, 4, 5), m->forward(b)[0]), 1e-5);
+  KvCache cache = m->new_cache(2, 12);
+  m->forward_cached(ids, cache, mask);
+  const torch::Tensor next = torch::randint(0, 128, {2, 1}, torch::kInt64);
+  const torch::Tensor step = m->logits(m->forward_cached(next, cache)).squeeze(1);
+  EXPECT_LE(max_abs(step[0], m->forward(torch::cat({a, next.narrow(0, 0, 1)}, 1))[0][-1]), 1e-5);
+  EXPECT_LE(max_abs(step[1], m->forward(torch::cat({b, next.narrow(0, 1, 1)}, 1))[0][-1]), 1e-5);
+}
+
+TEST(Transformer, CacheOverflowIsAnError) {
+  CausalLM m = random_model(tiny_config());
+  torch::NoGradGuard g;
+  KvCache cache = m->new_cache(1, 4);
+  EXPECT_THROW(m->forward_cached(torch::zeros({1, 5}, torch::kInt64), cache), russ::Error);
+}
+
+TEST(Lora, MergedEqualsUnmergedAndUnmergeRestoresTheBase) {
+  CausalLM m = random_model(tiny_config("llama"));
+  torch::NoGradGuard g;
+  const torch::Tensor ids = torch::randint(0, 128, {2, 7}, torch::kInt64);
+  const torch::Tensor base = m->forward(ids);
+  m->add_lora({8, 16.0});
+  randomize_lora(m, 5);
+  const torch::Tensor unmerged = m->forward(ids);
+  EXPECT_GT(max_abs(unmerged, base), 1e-3) << "adapters had no effect";
+  m->merge_lora();
+  EXPECT_LE(max_abs(m->forward(ids), unmerged), 1e-4);
+  m->unmerge_lora();
+  EXPECT_LE(max_abs(m->forward(ids), unmerged), 1e-4);
+  m->set_adapters_enabled(false);
+  EXPECT_LE(max_abs(m->forward(ids), base), 1e-4) << "unmerge did not restore the base weights";
+}
+
+TEST(Lora, AdaptersOffEqualsTheBaseModel) {
+  CausalLM m = random_model(tiny_config());
+  torch::NoGradGuard g;
+  const torch::Tensor ids = torch::randint(0, 128, {1, 6}, torch::kInt64);
+  const torch::Tensor base = m->forward(ids);
+  LoraConfig cfg;
+  cfg.r = 4;
+  cfg.target_modules = {"q_proj", "v_proj", "down_proj"};
+  m->add_lora(cfg);
+  randomize_lora(m, 9);
+  EXPECT_GT(max_abs(m->forward(ids), base), 1e-3);
+  m->set_adapters_enabled(false);
+  EXPECT_TRUE(torch::equal(m->forward(ids), base));
+  m->set_adapters_enabled(true);
+  m->merge_lora();
+  EXPECT_THROW(m->set_adapters_enabled(false), russ::Error);
+}
+
+TEST(Lora, GradientsReachOnlyTheLoraParameters) {
+  CausalLM m = random_model(tiny_config("qwen3"));
+  LoraConfig cfg;
+  cfg.r = 4;
+  cfg.dropout = 0.1;
+  m->add_lora(cfg);
+  randomize_lora(m, 2);
+  m->train();
+  const torch::Tensor ids = torch::randint(0, 128, {2, 8}, torch::kInt64);
+  const torch::Tensor logits = m->forward(ids);
+  torch::nn::functional::cross_entropy(logits.reshape({-1, 128}), ids.reshape({-1})).backward();
+  int lora = 0;
+  for (const auto& p : m->named_parameters()) {
+    const bool is_lora = p.key().find(".lora_") != std::string::npos;
+    EXPECT_EQ(p.value().requires_grad(), is_lora) << p.key();
+    if (is_lora) {
+      ++lora;
+      ASSERT_TRUE(p.value().grad().defined()) << p.key();
+      EXPECT_GT(p.value().grad().abs().sum().item<double>(), 0.0) << p.key();
+    } else {
+      EXPECT_FALSE(p.value().grad().defined()) << p.key();
+    }
+  }
+  EXPECT_EQ(lora, 2 * 7 * 2);  // A and B on 7 linears x 2 layers
+}
+
+TEST(Lora, PeftScalingAndShapes) {
+  CausalLM m = random_model(tiny_config());
+  LoraConfig cfg;
+  cfg.r = 4;
+  cfg.alpha = 8;
+  m->add_lora(cfg);
+  for (auto& [path, lin] : m->linear_layers()) {
+    EXPECT_EQ(lin->lora_A.sizes(), (std::vector<int64_t>{4, lin->in_features})) << path;
+    EXPECT_EQ(lin->lora_B.sizes(), (std::vector<int64_t>{lin->out_features, 4})) << path;
+    EXPECT_DOUBLE_EQ(lin->scaling, 2.0);
+    EXPECT_EQ(lin->lora_B.abs().sum().item<double>(), 0.0) << "B must start at zero";
+  }
+  EXPECT_THROW(m->add_lora(cfg), russ::Error);
+}
+
+TEST(Transformer, HfParameterNamesAndGqaShapes) {
+  ModelConfig c = tiny_config();
+  c.num_attention_heads = 6;
+  c.num_key_value_heads = 2;
+  c.head_dim = 8;  // 6 * 8 = 48 != hidden 32: head_dim decoupled
+  CausalLM m = random_model(c);
+  std::map<std::string, std::vector<int64_t>> shapes;
+  for (const auto& [n, t] : m->hf_state()) shapes[n] = t.sizes().vec();
+  EXPECT_EQ(shapes.at("model.layers.1.self_attn.q_proj.weight"), (std::vector<int64_t>{48, 32}));
+  EXPECT_EQ(shapes.at("model.layers.1.self_attn.k_proj.weight"), (std::vector<int64_t>{16, 32}));
+  EXPECT_EQ(shapes.at("model.layers.1.self_attn.o_proj.weight"), (std::vector<int64_t>{32, 48}));
+  EXPECT_EQ(shapes.at("model.layers.0.self_attn.q_norm.weight"), (std::vector<int64_t>{8}));
+  EXPECT_FALSE(shapes.count("lm_head.weight")) << "tied embeddings have no lm_head";
+  torch::NoGradGuard g;
+  EXPECT_EQ(m->forward(torch::zeros({1, 3}, torch::kInt64)).sizes(), (std::vector<int64_t>{1, 3, 128}));
+}
+
+TEST(Transformer, Bf16ModelRunsAndStaysCloseToFp32) {
+  CausalLM m = random_model(tiny_config(), 4, 0.1);
+  CausalLM h(tiny_config(), torch::kBFloat16);
+  {
+    torch::NoGradGuard g;
+    for (auto& [n, t] : h->hf_state()) {
+      for (auto& [n2, t2] : m->hf_state())
+        if (n == n2) t.copy_(t2);
+    }
+  }
+  torch::NoGradGuard g;
+  const torch::Tensor ids = torch::randint(0, 128, {1, 6}, torch::kInt64);
+  const torch::Tensor a = m->forward(ids), b = h->forward(ids).to(torch::kFloat32);
+  EXPECT_EQ(h->forward(ids).scalar_type(), torch::kBFloat16);
+  EXPECT_LE(max_abs(a, b), 0.1);
+}
