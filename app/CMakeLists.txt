@@ -7,4 +7,9 @@ add_executable(russ
   cmd_demo.cpp
 )
 target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines CLI11::CLI11)
+if(TARGET russ_model)
+  target_sources(russ PRIVATE cmd_model.cpp)
+  target_link_libraries(russ PRIVATE russ_model)
+  target_compile_definitions(russ PRIVATE RUSS_WITH_MODEL=1)
+endif()
 set_target_properties(russ PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -18,4 +18,10 @@ void register_tools(CLI::App& app);
 void register_reward(CLI::App& app);
 void register_demo(CLI::App& app);
 
+// Model front ends (app/cmd_model.cpp), built when libtorch is (RUSS_WITH_MODEL).
+void register_tokenizer(CLI::App& app);
+void register_model(CLI::App& app);
+// Threads and allocator settings of model/runtime.h; called once at start-up.
+void configure_runtime();
+
 }  // namespace russ::app

@@ -35,6 +35,11 @@ int main(int argc, char** argv) {
   russ::app::register_tools(app);
   russ::app::register_reward(app);
   russ::app::register_demo(app);
+#ifdef RUSS_WITH_MODEL
+  russ::app::configure_runtime();
+  russ::app::register_tokenizer(app);
+  russ::app::register_model(app);
+#endif
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,148 @@
+// bench_model: the model-core figures of docs/performance.md on the default model size (ModelConfig defaults:
+// hidden 256, 4 layers, 4 heads / 2 KV heads, head_dim 64, intermediate 768, vocab 4000), random weights.
+//   bench_model train   [--steps N]          forward + backward + AdamW on LoRA r16 (all linear), batch 8 x 256
+//   bench_model decode  [--batch B] [--new N] greedy generation from 16-token prompts, tokens/s over all rows
+//   bench_model kvcache [--new N]            256 tokens with the KV cache vs recomputing the prefix every step
+// Common: --threads T (default 1), --malloc tuned|default (tcmalloc: LD_PRELOAD it and pass --malloc default).
+// Prints one JSON line with the figure, the settings and the peak RSS.
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "model/generate.h"
+#include "model/runtime.h"
+#include "model/transformer.h"
+
+using namespace russ::model;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+double peak_rss_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+CausalLM default_model() {
+  CausalLM m(ModelConfig{});
+  m->init_weights(1);
+  return m;
+}
+
+double bench_train(int steps) {
+  CausalLM m = default_model();
+  LoraConfig lc;
+  lc.r = 16;
+  lc.alpha = 32;
+  m->add_lora(lc);
+  m->train();
+  torch::optim::AdamW opt(m->lora_parameters(), torch::optim::AdamWOptions(1e-3));
+  const int64_t B = 8, L = 256, V = m->config().vocab_size;
+  const torch::Tensor ids = torch::randint(0, V, {B, L + 1}, torch::kInt64);
+  const torch::Tensor x = ids.narrow(1, 0, L), y = ids.narrow(1, 1, L);
+  auto step = [&] {
+    opt.zero_grad();
+    const torch::Tensor logits = m->forward(x);
+    const torch::Tensor loss = torch::nn::functional::cross_entropy(logits.reshape({-1, V}), y.reshape({-1}));
+    loss.backward();
+    opt.step();
+  };
+  for (int i = 0; i < 2; ++i) step();  // warm-up
+  const auto t0 = Clock::now();
+  for (int i = 0; i < steps; ++i) step();
+  return double(B * L * steps) / seconds_since(t0);
+}
+
+double bench_decode(int batch, int new_tokens) {
+  CausalLM m = default_model();
+  m->eval();
+  Generator gen(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = new_tokens;
+  opt.eos_ids = {-1};
+  std::vector<std::vector<int>> prompts(batch);
+  for (int b = 0; b < batch; ++b)
+    for (int i = 0; i < 16; ++i) prompts[b].push_back((b * 31 + i * 7) % 4000);
+  gen.generate(prompts, opt);  // warm-up
+  const auto t0 = Clock::now();
+  const auto out = gen.generate(prompts, opt);
+  size_t n = 0;
+  for (const auto& o : out) n += o.tokens.size();
+  return double(n) / seconds_since(t0);
+}
+
+// Seconds to produce `n` tokens at batch 1 from a 1-token prompt: cached vs full recomputation each step.
+std::pair<double, double> bench_kvcache(int n) {
+  CausalLM m = default_model();
+  m->eval();
+  c10::InferenceMode guard;
+  const torch::Tensor first = torch::zeros({1, 1}, torch::kInt64);
+  auto cached = [&] {
+    KvCache cache = m->new_cache(1, n + 1);
+    torch::Tensor next = first;
+    for (int i = 0; i < n; ++i) next = m->logits(m->forward_cached(next, cache)).argmax(-1);
+  };
+  auto recompute = [&] {
+    torch::Tensor seq = first;
+    for (int i = 0; i < n; ++i) seq = torch::cat({seq, m->forward(seq).select(1, -1).argmax(-1, true)}, 1);
+  };
+  cached();
+  auto t0 = Clock::now();
+  cached();
+  const double with_cache = seconds_since(t0);
+  t0 = Clock::now();
+  recompute();
+  return {with_cache, seconds_since(t0)};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: bench_model train|decode|kvcache [--threads T] [--malloc tuned|default] ...\n");
+    return 2;
+  }
+  const std::string mode = argv[1];
+  RuntimeOptions ro;
+  int steps = 10, batch = 1, new_tokens = 256;
+  for (int i = 2; i + 1 < argc; i += 2) {
+    const std::string k = argv[i], v = argv[i + 1];
+    if (k == "--threads") ro.threads = std::stoi(v);
+    else if (k == "--malloc") ro.tune_malloc = v == "tuned";
+    else if (k == "--steps") steps = std::stoi(v);
+    else if (k == "--batch") batch = std::stoi(v);
+    else if (k == "--new") new_tokens = std::stoi(v);
+    else {
+      std::fprintf(stderr, "unknown option %s\n", k.c_str());
+      return 2;
+    }
+  }
+  const std::string runtime = configure_runtime(ro);
+  const char* preload = std::getenv("LD_PRELOAD");
+  const std::string alloc = preload && std::strstr(preload, "tcmalloc") ? "tcmalloc" : "glibc";
+  if (mode == "train") {
+    const double tps = bench_train(steps);
+    std::printf("{\"bench\": \"train_lora_r16\", \"tokens_per_s\": %.0f, \"runtime\": \"%s\", \"allocator\": \"%s\", "
+                "\"peak_rss_mib\": %.0f}\n", tps, runtime.c_str(), alloc.c_str(), peak_rss_mib());
+  } else if (mode == "decode") {
+    const double tps = bench_decode(batch, new_tokens);
+    std::printf("{\"bench\": \"decode\", \"batch\": %d, \"new_tokens\": %d, \"tokens_per_s\": %.0f, \"runtime\": \"%s\", "
+                "\"allocator\": \"%s\", \"peak_rss_mib\": %.0f}\n", batch, new_tokens, tps, runtime.c_str(),
+                alloc.c_str(), peak_rss_mib());
+  } else if (mode == "kvcache") {
+    const auto [c, r] = bench_kvcache(new_tokens);
+    std::printf("{\"bench\": \"kvcache\", \"tokens\": %d, \"cached_s\": %.3f, \"recompute_s\": %.3f, \"speedup\": %.1f, "
+                "\"runtime\": \"%s\", \"peak_rss_mib\": %.0f}\n", new_tokens, c, r, r / c, runtime.c_str(),
+                peak_rss_mib());
+  } else {
+    std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
+    return 2;
+  }
+  return 0;
+}
