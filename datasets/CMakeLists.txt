@@ -8,5 +8,7 @@ add_library(russ_datasets
   teacher.cpp
   leakage.cpp
   rationale.cpp
+  trace.cpp
+  synthetic_tasks.cpp
 )
 target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines PRIVATE PkgConfig::HTTPLIB)

@@ -1,8 +1,11 @@
 // The compact and full chat templates.
 #include "datasets/chat_template.h"
 
+#include <set>
+
 #include "common/error.h"
 #include "common/json_util.h"
+#include "common/text.h"
 #include "reward/protocol.h"
 
 namespace russ {
@@ -75,8 +78,28 @@ ChatMessage ChatMessage::from_openai(const json& j) {
 namespace {
 
 const char* kCompactSystem =
-    "You are a robotic ultrasound agent. Follow the guideline step by step. Reply with <think>reasoning</think> "
-    "then <tool>{\"name\": ..., \"arguments\": {...}}</tool>.";
+    "You are a robot agent. Follow the guideline step by step, one tool call per turn. Reply with "
+    "<think>reasoning</think> then <tool>{\"name\": ..., \"arguments\": {...}}</tool>.";
+
+// "name(required, keys, optional?); ..." — the catalog in a few tokens.
+std::string compact_signatures(const json& tools) {
+  std::string s;
+  for (const auto& t : tools) {
+    const json& f = t["function"];
+    const json& params = f["parameters"];
+    std::vector<std::string> req, opt;
+    std::set<std::string> required;
+    if (params.contains("required"))
+      for (const auto& r : params["required"]) required.insert(r.get<std::string>());
+    if (params.contains("properties"))
+      for (auto it = params["properties"].begin(); it != params["properties"].end(); ++it)
+        (required.count(it.key()) ? req : opt).push_back(required.count(it.key()) ? it.key() : it.key() + "?");
+    req.insert(req.end(), opt.begin(), opt.end());
+    if (!s.empty()) s += "; ";
+    s += f["name"].get<std::string>() + "(" + text::join(req, ", ") + ")";
+  }
+  return s;
+}
 
 const char* kFullPrefix =
     "You are an autonomous robotic ultrasound agent. A robot arm holds a convex abdominal ultrasound probe and an "
@@ -96,7 +119,7 @@ ChatTemplate::ChatTemplate(const ChatTemplateConfig& cfg, json tools_openai) : m
   else fail("chat template form '" + cfg.form + "' is not compact or full");
   if (max_history_ < 0) fail("max_history_turns must be >= 0");
   if (kind_ == TemplateKind::Compact) {
-    system_ = kCompactSystem;
+    system_ = std::string(kCompactSystem) + "\nTools: " + compact_signatures(tools_);
   } else {
     system_ = std::string(kFullPrefix) + "\n\n# Tools\n\nYou are provided with function signatures within <tools></tools> XML tags:\n<tools>";
     for (const auto& t : tools_) system_ += "\n" + t.dump();
@@ -130,7 +153,7 @@ std::vector<ChatMessage> ChatTemplate::messages(const PromptInput& in) const {
 
 json ChatTemplate::openai_messages(const PromptInput& in) const {
   json out = json::array();
-  out.push_back({{"role", "system"}, {"content", kind_ == TemplateKind::Full ? std::string(kFullPrefix) : system_}});
+  out.push_back({{"role", "system"}, {"content", kind_ == TemplateKind::Full ? std::string(kFullPrefix) : system_}});  // full: tools go separately
   out.push_back({{"role", "user"}, {"content", "Task: " + in.query + "\n\n" + in.guideline}});
   for (size_t i = 0; i < in.history.size(); ++i) {
     const std::string id = "call_" + std::to_string(i);

@@ -1,5 +1,6 @@
 // ChatTemplate — the one prompt format shared by dataset, rollout, evaluation and runtime. Two forms:
-//   compact (default for the small embedded model): a one-line system prompt and no catalog, the query and
+//   compact (default for the small embedded model): a short system prompt with one-line tool signatures
+//     (`name(key, key, optional?); …`), the query and
 //     the retrieved guideline in the first user turn, observations as `tool` turns — short, because
 //     attention cost grows with the square of the length;
 //   full (for large pretrained models such as Qwen3): the paper's prefix prompt plus the tool catalog in the

@@ -140,7 +140,10 @@ std::string action(const ToolCall& call, std::mt19937& rng) {
                            : pick({"I finish with status failed", "the examination ends as failed",
                                                         "I stop and report failure"}, rng);
   }
-  return "I call " + call.name;
+  std::vector<std::string> kv;
+  for (auto it = a.begin(); it != a.end(); ++it)
+    kv.push_back(it.key() + " " + (it.value().is_string() ? it.value().get<std::string>() : num(it.value())));
+  return std::string(pick({"I call ", "the call is ", "I use "}, rng)) + call.name + (kv.empty() ? "" : " with " + text::join(kv, ", "));
 }
 
 }  // namespace

@@ -29,7 +29,9 @@ TEST(ChatTemplate, CompactPromptIsChatMlEndingWithAssistantPrefix) {
   EXPECT_NE(p.find("<|im_start|>user\nTask: scan the right kidney\n\nGuideline: Right kidney"), std::string::npos);
   EXPECT_NE(p.find("<|im_start|>tool\nobservation 0<|im_end|>"), std::string::npos);
   EXPECT_NE(p.find("<|im_start|>assistant\n<think>step 0</think><tool>{\"name\": \"finish\""), std::string::npos);
-  EXPECT_EQ(p.find("\"plan_trajectory\""), std::string::npos) << "compact form has no catalog";
+  EXPECT_EQ(p.find("\"plan_trajectory\""), std::string::npos) << "compact form has no JSON catalog";
+  EXPECT_NE(p.find("Tools: plan_trajectory(end, organ, probe_orientation, side, start); execute_robot(purpose, speed_mm_s, target, force_n?, pose?)"),
+            std::string::npos) << p;
   EXPECT_EQ(t.version(), "russ-compact-v1");
 }
 
