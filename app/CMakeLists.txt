@@ -5,8 +5,9 @@ add_executable(russ
   cmd_tools.cpp
   cmd_reward.cpp
   cmd_demo.cpp
+  cmd_sim.cpp
 )
-target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines CLI11::CLI11)
+target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_runtime CLI11::CLI11)
 if(TARGET russ_model)
   target_sources(russ PRIVATE cmd_model.cpp)
   target_link_libraries(russ PRIVATE russ_model)

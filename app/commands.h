@@ -16,6 +16,7 @@ std::string handbook_dir();
 void register_guidelines(CLI::App& app);
 void register_tools(CLI::App& app);
 void register_reward(CLI::App& app);
+void register_sim(CLI::App& app);
 void register_demo(CLI::App& app);
 
 // Model front ends (app/cmd_model.cpp), built when libtorch is (RUSS_WITH_MODEL).

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   russ::app::register_guidelines(app);
   russ::app::register_tools(app);
   russ::app::register_reward(app);
+  russ::app::register_sim(app);
   russ::app::register_demo(app);
 #ifdef RUSS_WITH_MODEL
   russ::app::configure_runtime();

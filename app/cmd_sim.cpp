@@ -1,0 +1,169 @@
+// russ sim — the simulated examination room: `scan` runs one guideline on one virtual patient (expert
+// policy), `patient` renders a patient (depth image, sample frames, landmarks), `coverage` runs every
+// guideline over many seeds and reports the success rate and which annotation branches were taken.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <map>
+#include <set>
+
+#include "app/commands.h"
+#include "common/error.h"
+#include "common/files.h"
+#include "guidelines/handbook.h"
+#include "runtime/scan.h"
+#include "runtime/sim_backend.h"
+#include "sim/image_io.h"
+
+namespace russ::app {
+
+using nlohmann::json;
+
+namespace {
+
+struct SimArgs {
+  std::string guideline, policy = "expert", out, split = "all";
+  uint64_t seed = 0;
+  int seeds = 20, branch_seeds = 100, max_steps = 40;
+  bool json_out = false;
+};
+
+void cmd_scan(const SimArgs& a) {
+  if (a.policy != "expert") fail("unknown policy '" + a.policy + "'", "only --policy expert is available in the simulator command");
+  const Handbook hb = Handbook::load(handbook_dir());
+  const Guideline& g = hb.get(a.guideline);
+  rt::EpisodeOptions opt;
+  opt.max_steps = a.max_steps;
+  const rt::ScanOutcome o = rt::run_sim_scan(hb, g, a.seed, nullptr, a.out, opt);
+  if (a.json_out) {
+    std::cout << o.summary.dump() << "\n";
+    return;
+  }
+  for (const rt::StepRecord& s : o.episode.history.steps)
+    std::printf("%2d %-18s %s\n", s.step, s.call ? s.call->name.c_str() : "<unparsed>", s.observation.c_str());
+  std::printf("%s: %s after %zu steps (%.0f ms)%s\n", g.id.c_str(), o.success.success ? "SUCCESS" : "FAILURE",
+              o.episode.history.steps.size(), o.episode.wall_ms,
+              o.success.success ? "" : (" — " + o.success.failure).c_str());
+  if (!a.out.empty()) std::printf("wrote %s/episode.jsonl, summary.json and sweep images\n", a.out.c_str());
+}
+
+void cmd_patient(const SimArgs& a) {
+  if (a.out.empty()) fail("russ sim patient needs --out DIR");
+  make_dirs(a.out);
+  const sim::World w(a.seed, sim::Position::Supine, sim::Organ::Liver);
+  const sim::Patient& P = w.patient();
+  // Depth image from the overview pose.
+  sim::Rigid cam;
+  cam.R << 0, -1, 0, -1, 0, 0, 0, 0, -1;
+  cam.t = sim::Vec3(0.08, 0.0, 0.75);
+  sim::write_png(a.out + "/depth_overview.png", sim::depth_colormap(sim::capture_depth(w, cam, {}, a.seed)));
+  // One frame over each of a few organs, probe on the skin above the organ centre along the body radius.
+  const sim::Rigid B = w.body_pose();
+  json organs = json::object();
+  for (sim::Organ o : {sim::Organ::Liver, sim::Organ::KidneyRight, sim::Organ::Aorta, sim::Organ::Bladder, sim::Organ::Spleen}) {
+    const sim::Vec3 c = P.organ_center(o);
+    organs[sim::organ_name(o)] = {c.x(), c.y(), c.z()};
+    double phi = std::atan2(c.x() / P.torso().a, -c.z() / P.torso().b);
+    if (std::cos(phi) > -0.2) phi = phi > 0 ? 2.0 : -2.0;  // stay on the upper (reachable) half
+    const sim::Vec3 p = B.apply(P.torso().surface(c.y(), phi)), n = B.rotate(P.torso().normal(c.y(), phi));
+    sim::Rigid probe;
+    probe.R.col(2) = -n;
+    probe.R.col(0) = (-n).cross(B.rotate(sim::Vec3::UnitY())).normalized();
+    probe.R.col(1) = probe.R.col(2).cross(probe.R.col(0));
+    probe.t = p;
+    sim::write_png(a.out + "/us_" + sim::organ_name(o) + ".png", sim::scan_convert(sim::render_frame(w, probe, 8.0)));
+  }
+  json lm = json::object();
+  for (const auto& [code, p] : P.landmarks()) lm[code] = {p.x(), p.y(), p.z()};
+  const sim::PatientTraits& t = P.traits();
+  const json info = {{"seed", a.seed},
+                     {"torso_m", {{"a", P.torso().a}, {"b", P.torso().b}, {"y0", P.torso().y0}, {"y1", P.torso().y1}}},
+                     {"habitus", t.habitus}, {"fat_m", t.fat_m}, {"stiffness_n_per_mm", t.stiffness_n_per_mm},
+                     {"conformity_mm", t.conformity_mm}, {"resp_free_m", t.resp_free_m}, {"resp_deep_m", t.resp_deep_m},
+                     {"breath_hold_fail_p", t.breath_hold_fail_p}, {"move_p", t.move_p},
+                     {"gas_obscures_target", t.gas_obscures_target}, {"shapes", P.shapes().size()},
+                     {"landmarks_body_m", lm}, {"organ_centres_body_m", organs}};
+  write_file_atomic(a.out + "/patient.json", info.dump(2) + "\n");
+  std::printf("wrote %s/patient.json, depth_overview.png and us_*.png\n", a.out.c_str());
+}
+
+// Every possible annotation outcome of a guideline.
+std::set<std::string> possible_branches(const Guideline& g) {
+  std::set<std::string> s;
+  for (const GuidelineStep& st : g.steps) {
+    if (st.when) s.insert(st.id + ".when.applies"), s.insert(st.id + ".when.skipped");
+    if (st.then) s.insert(st.id + ".then.jump"), s.insert(st.id + ".then.next");
+  }
+  return s;
+}
+
+void cmd_coverage(const SimArgs& a) {
+  const Handbook hb = Handbook::load(handbook_dir());
+  json rows = json::array();
+  int total = 0, ok = 0, nb_possible = 0, nb_taken = 0;
+  std::map<std::string, int> failures;
+  for (const Guideline* g : hb.split(a.split)) {
+    const std::set<std::string> possible = possible_branches(*g);
+    std::set<std::string> taken;
+    int g_ok = 0;
+    const int n = std::max(a.seeds, a.branch_seeds);
+    json failed_seeds = json::array();
+    int g_ok_all = 0;
+    for (int s = 0; s < n; ++s) {
+      const rt::ScanOutcome o = rt::run_sim_scan(hb, *g, uint64_t(s));
+      for (const rt::BranchEvent& b : o.branches) taken.insert(b.key());
+      if (s < a.seeds) {
+        ++total;
+        if (o.success.success) ++ok, ++g_ok;
+        else failed_seeds.push_back({{"seed", s}, {"failure", o.success.failure}}), ++failures[o.success.failure.substr(0, 40)];
+      }
+      if (o.success.success) ++g_ok_all;
+    }
+    json missing = json::array();
+    for (const auto& b : possible)
+      if (!taken.count(b)) missing.push_back(b);
+    nb_possible += int(possible.size());
+    nb_taken += int(possible.size() - missing.size());
+    rows.push_back({{"guideline", g->id}, {"success", g_ok}, {"seeds", a.seeds}, {"success_all_seeds", g_ok_all},
+                    {"branch_seeds", n}, {"branches", possible.size()}, {"branches_taken", possible.size() - missing.size()},
+                    {"missing", missing}, {"failed", failed_seeds}});
+    if (!a.json_out)
+      std::printf("%-28s success %2d/%d (%3d/%d seeds)  branches %zu/%zu%s\n", g->id.c_str(), g_ok, a.seeds, g_ok_all, n,
+                  possible.size() - missing.size(), possible.size(), missing.empty() ? "" : ("  missing " + missing.dump()).c_str());
+  }
+  const json report = {{"guidelines", rows}, {"episodes", total}, {"successes", ok},
+                       {"success_rate", total ? double(ok) / total : 0.0}, {"branches", nb_possible},
+                       {"branches_taken", nb_taken}};
+  if (a.json_out) std::cout << report.dump(2) << "\n";
+  else
+    std::printf("success %d/%d = %.1f%% over %d seeds × %zu guidelines; branches taken %d/%d (over %d seeds)\n", ok, total,
+                total ? 100.0 * ok / total : 0.0, a.seeds, rows.size(), nb_taken, nb_possible, std::max(a.seeds, a.branch_seeds));
+}
+
+}  // namespace
+
+void register_sim(CLI::App& app) {
+  auto* sim = app.add_subcommand("sim", "Simulated examinations: virtual patient, scanner, robot tools, expert");
+  sim->require_subcommand(1);
+  static SimArgs a;
+  auto* scan = sim->add_subcommand("scan", "Run one guideline on one virtual patient with the expert policy");
+  scan->add_option("--guideline", a.guideline, "Guideline id (russ guidelines list)")->required();
+  scan->add_option("--seed", a.seed, "Patient seed");
+  scan->add_option("--policy", a.policy, "Policy (expert)");
+  scan->add_option("--out", a.out, "Directory for episode.jsonl, summary.json and sweep PNGs");
+  scan->add_option("--max-steps", a.max_steps, "Step limit");
+  scan->add_flag("--json", a.json_out, "Print one JSON object {guideline, seed, success, steps, tools, branches, failure}");
+  scan->callback([] { cmd_scan(a); });
+  auto* pat = sim->add_subcommand("patient", "Render a virtual patient: depth image, sample frames, landmarks");
+  pat->add_option("--seed", a.seed, "Patient seed");
+  pat->add_option("--out", a.out, "Output directory")->required();
+  pat->callback([] { cmd_patient(a); });
+  auto* cov = sim->add_subcommand("coverage", "Success rate and annotation-branch coverage of the expert");
+  cov->add_option("--seeds", a.seeds, "Seeds 0..N-1 for the success rate (default 20)");
+  cov->add_option("--branch-seeds", a.branch_seeds, "Seeds 0..M-1 searched for branch coverage (default 100)");
+  cov->add_option("--split", a.split, "train | heldout | all");
+  cov->add_flag("--json", a.json_out, "Print the report as JSON");
+  cov->callback([] { cmd_coverage(a); });
+}
+
+}  // namespace russ::app

@@ -1,0 +1,42 @@
+// Ultrasound confidence map by random walks (Karamalis et al., MedIA 2012): per-pixel probability that a
+// random walker starting there reaches the transducer row before the bottom row, on the pre-scan grid.
+// Graph, weights and defaults follow the reference code as documented in shared/research/us_sim_anchors.md
+// §1.2–1.4: intensities normalised and depth-weighted c = I·(1 − e^{−α d}), s = |c_i − c_j| normalised,
+// +γ on the non-vertical edges, renormalised, w = e^{−β s} + 1e−5; Dirichlet problem L_U x_U = −B^T x_M
+// solved exactly with Eigen's SimplicialLDLT (pattern and symbolic analysis cached per grid size). Also the contact metrics the adjust_contact tool reports.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace russ::rt {
+
+struct ConfidenceParams {
+  double alpha = 2.0;
+  double beta = 90.0;
+  double gamma = 0.05;
+  double noise_floor = 0.04;  // normalised intensity at or below which a pixel carries no signal
+  // 4: horizontal + vertical edges, γ on the horizontal ones (Karamalis' C++ RandomWalksLib); 8: adds the
+  // diagonals with γ (MATLAB/MONAI). The 4-neighbour system factorises ≈3× faster.
+  int neighbours = 4;
+};
+
+struct ConfidenceMap {
+  int lines = 0, samples = 0;
+  std::vector<float> value;   // line-major like the frames, in [0, 1]
+  double residual = 0;        // ‖L_U x − b‖ / ‖b‖ of the solve
+  float at(int line, int sample) const { return value[std::size_t(line) * samples + sample]; }
+};
+
+// `image` is line-major (lines × samples), any non-negative scale.
+ConfidenceMap confidence_map(const std::vector<float>& image, int lines, int samples, const ConfidenceParams& p = {});
+
+struct ContactMetrics {
+  double mean_confidence = 0;      // mean over scanlines of the near-field (first 4 cm) confidence
+  double coupled_fraction = 0;     // scanlines whose near-field confidence exceeds 0.5
+  double barycentre_rad = 0;       // near-field-confidence-weighted scanline angle (Chatelain et al. 2017)
+  std::vector<double> line_near_field;  // per scanline mean confidence in the first 4 cm
+};
+ContactMetrics contact_metrics(const ConfidenceMap& m, double fov_rad, double depth_m);
+
+}  // namespace russ::rt

@@ -1,0 +1,29 @@
+// One simulated examination end to end: build the simulator backend for (guideline, seed), run the agent
+// loop with a policy (the expert by default), check success against ground truth, and optionally write the
+// episode log (JSONL), a summary and the final sweep's images. What `russ sim scan`, the coverage report,
+// the tests and the benchmarks share.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "guidelines/handbook.h"
+#include "runtime/expert.h"
+#include "runtime/success.h"
+
+namespace russ::rt {
+
+struct ScanOutcome {
+  Episode episode;
+  SuccessReport success;
+  std::vector<BranchEvent> branches;  // the annotation decisions over the episode
+  nlohmann::json summary;             // {"guideline","seed","success","steps","tools","branches","failure",...}
+};
+
+// `policy` null: the expert. `out_dir` "": write nothing.
+ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, Policy* policy = nullptr,
+                         const std::string& out_dir = "", const EpisodeOptions& options = {});
+
+}  // namespace russ::rt

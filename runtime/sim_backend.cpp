@@ -1,0 +1,121 @@
+// The simulator as robot, camera, probe and patient (see sim_backend.h).
+#include "runtime/sim_backend.h"
+
+#include <array>
+#include <cmath>
+
+#include "common/error.h"
+
+namespace russ::rt {
+
+namespace {
+sim::Rigid to_rigid(const Pose& p) { return {p.R, p.p}; }
+}  // namespace
+
+SimBackend::SimBackend(uint64_t seed, const std::string& position, const std::string& organ, const std::string& side)
+    : world_(seed, sim::position_from_name(position), sim::organ_from_catalog(organ, side)) {
+  sim::Rng rng(seed ^ 0x5EEDCA11ULL);
+  calib_error_.R = sim::axis_angle(sim::Vec3(rng.normal(), rng.normal(), rng.normal()), rng.normal(0, 0.006));
+  calib_error_.t = sim::Vec3(rng.normal(0, 0.002), rng.normal(0, 0.002), rng.normal(0, 0.002));
+  tcp_.p = Vec3(0.08, 0.45, 0.6);
+  tcp_.R << 0, -1, 0, -1, 0, 0, 0, 0, -1;
+}
+
+MotionResult SimBackend::move_to(const Pose& target, double speed_mm_s) {
+  const double d = (target.p - tcp_.p).norm();
+  world_.advance(d / (speed_mm_s * 1e-3) + 0.5);
+  tcp_ = target;
+  force_ = 0;
+  return {};
+}
+
+MotionResult SimBackend::follow(const Trajectory& traj, double speed_mm_s, double force_n,
+                                const std::function<void(size_t)>& at_waypoint) {
+  if (traj.waypoints.empty()) return {false, "the trajectory has no waypoints"};
+  const int n = int(traj.waypoints.size());
+  const int move_at = world_.draw_movement(n);
+  // Approach the first waypoint and press to the commanded force.
+  world_.advance((traj.waypoints[0].pose.p - tcp_.p).norm() / 0.05 + 1.0);
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) world_.advance((traj.waypoints[i].pose.p - traj.waypoints[i - 1].pose.p).norm() / (speed_mm_s * 1e-3));
+    if (i == move_at) {
+      world_.apply_movement();
+      moved_flag_ = true;
+    }
+    tcp_ = traj.waypoints[i].pose;
+    force_ = force_n;
+    if (at_waypoint) at_waypoint(size_t(i));
+  }
+  return {};
+}
+
+PointCloud SimBackend::capture() {
+  const sim::Rigid cam = to_rigid(tcp_) * calib_error_;
+  const sim::DepthImage img = sim::capture_depth(world_, cam, sim::CameraSpec{}, world_.seed() * 31 + captures_++);
+  PointCloud pc;
+  pc.points.reserve(img.points.size());
+  // The runtime maps camera points with the pose it believes (tcp_), not the true one.
+  for (const sim::Vec3& p : img.points) pc.points.push_back(tcp_.R * p + tcp_.p);
+  world_.advance(0.5);
+  return pc;
+}
+
+UltrasoundFrame SimBackend::acquire() {
+  const sim::SimFrame f = sim::render_frame(world_, to_rigid(tcp_), force_, spec_);
+  UltrasoundFrame u;
+  u.lines = spec_.lines;
+  u.samples = spec_.samples;
+  u.fov_rad = spec_.fov_rad;
+  u.radius_m = spec_.radius_m;
+  u.depth_m = spec_.depth_m;
+  u.data = f.bmode;
+  u.probe_pose = tcp_;
+  u.time_s = world_.time();
+  u.force_n = force_;
+  u.id = next_frame_++;
+  truth_[u.id] = sim::organ_section(f, world_.target());
+  return u;
+}
+
+const sim::OrganSection& SimBackend::truth(long id) const {
+  auto it = truth_.find(id);
+  if (it == truth_.end()) fail("no ground truth for ultrasound frame " + std::to_string(id));
+  return it->second;
+}
+
+PatientAnswer SimBackend::say(const std::string& instruction, const std::string& message, double duration_s) {
+  const sim::PatientReply r = world_.instruct(sim::instruction_from_name(instruction), duration_s);
+  return {r.complied, r.breath_held, sim::position_name(r.position), r.words};
+}
+
+PatientStatus SimBackend::status() {
+  PatientStatus s;
+  s.breath_held = world_.holding_breath(world_.time());
+  s.moved = moved_flag_;
+  moved_flag_ = false;
+  return s;
+}
+
+const Atlas& population_atlas() {
+  static const Atlas atlas = [] {
+    Atlas a;
+    const int n = 64;
+    std::map<std::string, std::array<double, 3>> acc;  // v, sin phi, cos phi
+    for (int i = 0; i < n; ++i) {
+      const sim::Patient P = sim::Patient::generate(900000000ULL + i);
+      const sim::Torso& T = P.torso();
+      for (const auto& [code, p] : P.landmarks()) {
+        auto& s = acc[code];
+        const double phi = std::atan2(p.x() / T.a, -p.z() / T.b);
+        s[0] += (p.y() - T.y0) / (T.y1 - T.y0);
+        s[1] += std::sin(phi);
+        s[2] += std::cos(phi);
+      }
+    }
+    for (const auto& [code, s] : acc) a.landmarks[code] = {s[0] / n, std::atan2(s[1], s[2])};
+    return a;
+  }();
+  return atlas;
+}
+
+}  // namespace russ::rt

@@ -1,0 +1,372 @@
+// The robot tools over the device interfaces (see tools.h).
+#include "runtime/tools.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "common/error.h"
+#include "runtime/confidence_map.h"
+#include "runtime/segmentation.h"
+
+namespace russ::rt {
+
+using nlohmann::json;
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+
+std::string num(double v, int digits = 1) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", digits, v);
+  return b;
+}
+double get_num(const json& a, const char* k, double dflt) { return a.contains(k) ? a.at(k).get<double>() : dflt; }
+std::string get_str(const json& a, const char* k, const std::string& dflt = "") {
+  return a.contains(k) ? a.at(k).get<std::string>() : dflt;
+}
+ToolResult failed(const std::string& tool, const std::string& why) {
+  ToolResult r;
+  r.tool = tool;
+  r.status = "failed";
+  r.observation = why;
+  return r;
+}
+// Pose looking straight down (camera / probe axis = -z) at p.
+Pose look_down(const Vec3& p) {
+  Pose q;
+  q.p = p;
+  q.R << 0, -1, 0, -1, 0, 0, 0, 0, -1;
+  return q;
+}
+}  // namespace
+
+json ToolResult::to_json() const {
+  json j = {{"tool", tool}, {"status", status}, {"observes", observes}, {"details", details}, {"observation", observation}};
+  if (terminal) j["finish_status"] = finish_status;
+  return j;
+}
+
+ToolBox::ToolBox(const ToolCatalog& catalog, Devices devices, const Atlas& atlas, const std::string& position,
+                 const SafetyLimits& limits)
+    : catalog_(catalog), dev_(devices), atlas_(atlas), sup_(limits), arm_(*devices.arm, sup_) {
+  state_.patient_position = position;
+}
+
+ToolResult ToolBox::run(const ToolCall& call) {
+  const auto violations = catalog_.validate(call);
+  if (!violations.empty()) {
+    ToolResult r;
+    r.tool = call.name;
+    r.status = "invalid";
+    std::string msg;
+    for (const auto& v : violations) msg += (msg.empty() ? "" : "; ") + v.message;
+    r.observation = "Invalid call to " + call.name + ": " + msg + ". Nothing was executed.";
+    r.details["violations"] = json::array();
+    for (const auto& v : violations) r.details["violations"].push_back({{"path", v.path}, {"message", v.message}});
+    return r;
+  }
+  try {
+    ToolResult r;
+    const json& a = call.arguments;
+    if (call.name == "execute_robot") r = execute_robot(a);
+    else if (call.name == "plan_trajectory") r = plan_trajectory(a);
+    else if (call.name == "adjust_contact") r = adjust_contact(a);
+    else if (call.name == "voice_guidance") r = voice_guidance(a);
+    else if (call.name == "refine_trajectory") r = refine_trajectory(a);
+    else if (call.name == "finish") r = finish(a);
+    else r = failed(call.name, "The catalog lists tool " + call.name + " but this runtime does not implement it.");
+    r.tool = call.name;
+    return r;
+  } catch (const Error& e) {
+    return failed(call.name, std::string("The ") + call.name + " tool failed: " + e.what());
+  }
+}
+
+std::optional<Pose> ToolBox::named_pose(const std::string& name) const {
+  if (name == "rgbd_overview") return look_down(Vec3(0.08, 0.0, 0.75));
+  if (name == "home") return look_down(Vec3(0.08, 0.45, 0.6));
+  if (name == "approach") {
+    if (state_.trajectory.waypoints.empty()) return std::nullopt;
+    const Waypoint& w = state_.trajectory.waypoints.front();
+    Pose p = w.pose;
+    p.p = w.surface_point + 0.10 * w.normal;
+    return p;
+  }
+  return std::nullopt;
+}
+
+Trajectory ToolBox::corrected_trajectory() const {
+  Trajectory t = state_.trajectory;
+  if (state_.tilt_rad == 0) return t;
+  const Mat3 Ry = Eigen::AngleAxisd(state_.tilt_rad, Vec3::UnitY()).toRotationMatrix();
+  for (Waypoint& w : t.waypoints) w.pose.R = w.pose.R * Ry;
+  return t;
+}
+
+ToolResult ToolBox::execute_robot(const json& a) {
+  const std::string target = get_str(a, "target"), purpose = get_str(a, "purpose");
+  const double speed = a.at("speed_mm_s").get<double>();
+  ToolResult r;
+  r.observes = {{"frames", 0}, {"captured_views", 0}, {"patient_moved", false}, {"breath_held", false}};
+  if (target == "pose") {
+    if (!a.contains("pose")) return failed("execute_robot", "execute_robot with target pose needs a 'pose' (rgbd_overview, home or approach); nothing was moved.");
+    const std::string name = a.at("pose").get<std::string>();
+    const auto pose = named_pose(name);
+    if (!pose) return failed("execute_robot", "The approach pose needs a planned trajectory; call plan_trajectory first.");
+    std::vector<Pose> stops = {*pose};
+    if (purpose == "rgbd_capture") {
+      // Overview plus two views from either flank, 0.65 m from the bed's long axis, looking at it.
+      for (double ang : {0.7, -0.7}) {
+        Pose v;
+        const Vec3 axis(0.08, 0.0, 0.12);
+        v.p = axis + 0.65 * Vec3(0, std::sin(ang), std::cos(ang));
+        const Vec3 z = (axis - v.p).normalized(), xw(1, 0, 0);
+        v.R.col(2) = z;
+        v.R.col(1) = -xw;  // image "down" toward the feet
+        v.R.col(0) = v.R.col(1).cross(z);
+        stops.push_back(v);
+      }
+    }
+    state_.views.clear();
+    int captured = 0;
+    for (const Pose& s : stops) {
+      const MotionResult m = arm_.move_to(s, speed);
+      if (!m.ok) {
+        r.status = "refused";
+        r.observation = m.message;
+        return r;
+      }
+      if (purpose == "rgbd_capture") {
+        state_.views.push_back(dev_.camera->capture());
+        ++captured;
+      }
+    }
+    if (captured > 0) {
+      state_.views_position = state_.patient_position;
+      state_.cloud = fuse_views(state_.views);
+      state_.body = register_body(state_.cloud, state_.patient_position);
+      r.details["cloud_points"] = state_.cloud.points.size();
+      r.details["body_length_m"] = state_.body->length;
+    }
+    const PatientStatus st = dev_.patient->status();
+    r.observes["captured_views"] = captured;
+    r.observes["patient_moved"] = st.moved;
+    r.observes["breath_held"] = st.breath_held;
+    r.observation = "Robot moved to the " + name + " pose at " + num(speed, 0) + " mm/s" +
+                    (captured ? "; captured " + std::to_string(captured) + " RGB-D views and fused " +
+                                    std::to_string(state_.cloud.points.size()) + " surface points."
+                              : ".");
+    return r;
+  }
+  // Sweep along the current trajectory.
+  if (state_.trajectory.waypoints.empty())
+    return failed("execute_robot", "No trajectory is planned; call plan_trajectory before a scan.");
+  const double requested = get_num(a, "force_n", 5.0);
+  const double force = requested + state_.force_offset_n;
+  const Trajectory traj = corrected_trajectory();
+  const bool held_before = dev_.patient->status().breath_held;
+  std::vector<UltrasoundFrame> frames;
+  const MotionResult m = arm_.follow(traj, speed, force, [&](size_t) { frames.push_back(dev_.probe->acquire()); });
+  if (!m.ok) {
+    r.status = "refused";
+    r.observation = m.message;
+    return r;
+  }
+  const PatientStatus st = dev_.patient->status();
+  const bool held = held_before && st.breath_held;
+  state_.last_sweep = std::move(frames);
+  state_.last_force_n = force;
+  ++state_.sweeps;
+  r.observes["frames"] = int(state_.last_sweep.size());
+  r.observes["patient_moved"] = st.moved;
+  r.observes["breath_held"] = held;
+  r.details["force_n"] = force;
+  r.details["path_length_mm"] = traj.length_m() * 1e3;
+  r.details["frame_ids"] = json::array();
+  for (const auto& f : state_.last_sweep) r.details["frame_ids"].push_back(f.id);
+  r.observation = "Swept " + std::to_string(state_.last_sweep.size()) + " frames along the " +
+                  num(traj.length_m() * 100) + " cm trajectory at " + num(speed, 0) + " mm/s with " + num(force) + " N" +
+                  (state_.force_offset_n > 0 ? " (" + num(requested) + " N requested + " + num(state_.force_offset_n) + " N contact correction)" : "") +
+                  (held_before ? (held ? "; the breath was held throughout" : "; the patient resumed breathing during the sweep") : "") +
+                  (st.moved ? "; the patient moved during the sweep." : "; the patient stayed still.");
+  return r;
+}
+
+ToolResult ToolBox::plan_trajectory(const json& a) {
+  ToolResult r;
+  r.observes = {{"planned", false}, {"waypoints", 0}, {"path_length_mm", 0.0}};
+  if (!state_.body) {
+    r.status = "failed";
+    r.observation = "No RGB-D views have been captured; move to rgbd_overview with purpose rgbd_capture first.";
+    return r;
+  }
+  if (state_.views_position != state_.patient_position) {
+    r.status = "failed";
+    r.observation = "The patient changed position after the RGB-D capture; capture new views before planning.";
+    return r;
+  }
+  PlanRequest req{a.at("organ"), a.at("side"), a.at("start"), a.at("end"), a.at("probe_orientation")};
+  const Plan plan = plan_path(state_.cloud, *state_.body, atlas_, req);
+  if (!plan.ok) {
+    r.status = "failed";
+    r.observation = "Planning failed: " + plan.message + ".";
+    return r;
+  }
+  state_.request = req;
+  state_.nodes = plan.nodes;
+  state_.trajectory = plan.trajectory;
+  state_.tilt_rad = 0;
+  state_.refined_shift_mm = 0;
+  const double len = plan.trajectory.length_m() * 1e3;
+  r.observes = {{"planned", true}, {"waypoints", int(plan.trajectory.waypoints.size())}, {"path_length_mm", std::round(len * 10) / 10}};
+  r.details["notes"] = plan.notes;
+  std::string notes;
+  for (const auto& n : plan.notes) notes += " Note: " + n + ".";
+  r.observation = "Planned a " + req.orientation + " " + req.organ + " sweep from " + req.start + " to " + req.end + ": " +
+                  std::to_string(plan.trajectory.waypoints.size()) + " waypoints over " + num(len / 10) +
+                  " cm on the body surface." + notes;
+  return r;
+}
+
+ToolResult ToolBox::adjust_contact(const json& a) {
+  ToolResult r;
+  const double min_conf = a.at("min_confidence"), step = a.at("force_step_n"), max_force = a.at("max_force_n");
+  if (state_.last_sweep.empty()) return failed("adjust_contact", "There is no recorded sweep to evaluate; scan first.");
+  // Confidence maps of three frames spread over the sweep.
+  const auto& sw = state_.last_sweep;
+  std::vector<size_t> pick = {sw.size() / 6, sw.size() / 2, (5 * sw.size()) / 6};
+  pick.erase(std::unique(pick.begin(), pick.end()), pick.end());
+  double mean = 0, bary = 0, coupled = 0;
+  for (size_t i : pick) {
+    const ConfidenceMap cm = confidence_map(sw[i].data, sw[i].lines, sw[i].samples);
+    const ContactMetrics m = contact_metrics(cm, sw[i].fov_rad, sw[i].depth_m);
+    mean += m.mean_confidence / pick.size();
+    bary += m.barycentre_rad / pick.size();
+    coupled += m.coupled_fraction / pick.size();
+  }
+  const std::string contact = mean >= min_conf ? "good" : coupled < 0.2 ? "none" : "poor";
+  bool adjusted = false, limit = false;
+  std::string what;
+  if (contact != "good") {
+    // Tilt toward the confident side (Chatelain et al. 2017: rotate by the confidence barycentre angle).
+    const double dtilt = std::clamp(1.0 * bary, -0.2, 0.2);
+    if (std::abs(dtilt) > 1.0 * kPi / 180 && std::abs(state_.tilt_rad + dtilt) < 25 * kPi / 180) {
+      state_.tilt_rad += dtilt;
+      adjusted = true;
+      what += "tilted the probe " + num(std::abs(dtilt) * 180 / kPi) + "° toward the " + (dtilt > 0 ? "+x" : "-x") + " side";
+    }
+    const double current = state_.last_force_n;
+    if (current + step <= max_force + 1e-9 && step > 0) {
+      state_.force_offset_n += step;
+      adjusted = true;
+      what += std::string(what.empty() ? "" : " and ") + "raised the force by " + num(step) + " N to " + num(current + step) + " N";
+    } else {
+      limit = true;
+    }
+  } else {
+    limit = state_.last_force_n >= max_force - 1e-9;
+  }
+  r.observes = {{"contact", contact}, {"mean_confidence", std::round(mean * 1000) / 1000}, {"contact_adjusted", adjusted},
+                {"force_limit_reached", limit}};
+  r.details = {{"barycentre_deg", bary * 180 / kPi}, {"coupled_fraction", coupled}, {"tilt_deg", state_.tilt_rad * 180 / kPi},
+               {"force_offset_n", state_.force_offset_n}};
+  r.observation = "Contact is " + contact + " (mean confidence " + num(mean, 2) + " against " + num(min_conf, 2) + ")" +
+                  (adjusted ? "; " + what + " for the next sweep." : contact == "good" ? "; no adjustment needed." : "; the force limit of " + num(max_force) + " N is reached, nothing was changed.");
+  return r;
+}
+
+ToolResult ToolBox::voice_guidance(const json& a) {
+  const std::string ins = a.at("instruction"), msg = a.at("message");
+  const double dur = get_num(a, "duration_s", 15.0);
+  const PatientAnswer ans = dev_.patient->say(ins, msg, dur);
+  ToolResult r;
+  if (ans.position != state_.patient_position) {
+    state_.patient_position = ans.position;
+    state_.trajectory = {};  // the plan belongs to the old position
+    state_.nodes.clear();
+  }
+  r.observes = {{"breath_held", ans.breath_held}, {"patient_compliant", ans.complied}, {"patient_position", ans.position}};
+  r.details["spoken"] = msg;
+  r.observation = "Said to the patient: \"" + msg + "\" " + ans.words;
+  return r;
+}
+
+ToolResult ToolBox::refine_trajectory(const json& a) {
+  ToolResult r;
+  const std::string organ = a.at("organ");
+  const double tol = a.at("tolerance_mm"), max_shift = a.at("max_shift_mm");
+  r.observes = {{"organ_visible", false}, {"organ_centered", false}, {"offset_mm", 0.0}, {"trajectory_refined", false}, {"shadowing", false}};
+  if (state_.last_sweep.empty()) return failed("refine_trajectory", "There is no recorded sweep to segment; scan first.");
+  const OrganAppearance ap = organ_appearance(organ);
+  std::vector<Detection> det;
+  double best_area = 0, shadow = 0;
+  for (const UltrasoundFrame& f : state_.last_sweep) {
+    det.push_back(segment_organ(f, organ));
+    best_area = std::max(best_area, det.back().area_mm2);
+    shadow += det.back().shadowed_fraction / state_.last_sweep.size();
+  }
+  int found = 0;
+  double wsum = 0, lat = 0;
+  Vec3 centre = Vec3::Zero(), xaxis = Vec3::Zero();
+  for (size_t i = 0; i < det.size(); ++i) {
+    if (!det[i].found) continue;
+    ++found;
+    if (det[i].area_mm2 < 0.5 * best_area) continue;
+    const double w = det[i].area_mm2;
+    wsum += w;
+    lat += w * det[i].lateral_mm;
+    centre += w * det[i].position;
+    xaxis += w * state_.last_sweep[i].probe_pose.R.col(0);
+  }
+  const bool visible = found >= 2 && best_area >= ap.min_area_mm2;
+  const bool shadowing = shadow > 0.25;
+  r.details = {{"frames_with_organ", found}, {"frames", det.size()}, {"best_area_mm2", best_area}, {"shadowed_fraction", shadow}};
+  if (!visible) {
+    r.observes["shadowing"] = shadowing;
+    r.observation = "The " + organ + " was not found in the sweep (" + std::to_string(found) + " of " +
+                    std::to_string(det.size()) + " frames)" + (shadowing ? "; large parts of the image are shadowed." : ".");
+    return r;
+  }
+  const double offset = lat / wsum;
+  centre /= wsum;
+  xaxis.normalize();
+  const bool centred = std::abs(offset) <= tol;
+  r.details["organ_position_m"] = {centre.x(), centre.y(), centre.z()};
+  bool refined = false;
+  double shift = 0;
+  if (!centred && state_.body && !state_.nodes.empty()) {
+    shift = std::clamp(offset, -max_shift, max_shift);
+    std::vector<PathNode> moved;
+    for (size_t i = 0; i < state_.nodes.size(); ++i) {
+      const Vec3 p = state_.trajectory.waypoints[i].surface_point + xaxis * (shift * 1e-3);
+      moved.push_back({state_.body->to_body(p).y(), state_.body->phi_of(p)});
+    }
+    const Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
+    if (plan.ok) {
+      state_.nodes = plan.nodes;
+      state_.trajectory = plan.trajectory;
+      state_.refined_shift_mm += shift;
+      refined = true;
+    }
+  }
+  r.observes = {{"organ_visible", true}, {"organ_centered", centred}, {"offset_mm", std::round(offset * 10) / 10},
+                {"trajectory_refined", refined}, {"shadowing", shadowing}};
+  r.observation = "The " + organ + " is visible in " + std::to_string(found) + " of " + std::to_string(det.size()) +
+                  " frames, " + num(std::abs(offset)) + " mm " + (offset >= 0 ? "toward +x" : "toward -x") + " of the image centre" +
+                  (centred ? " (within " + num(tol, 0) + " mm); no refinement needed" :
+                   refined ? "; shifted the trajectory by " + num(std::abs(shift)) + " mm and re-projected it" : "; the trajectory could not be re-projected") +
+                  (shadowing ? "; parts of the image are shadowed." : ".");
+  return r;
+}
+
+ToolResult ToolBox::finish(const json& a) {
+  ToolResult r;
+  r.terminal = true;
+  r.finish_status = a.at("status");
+  r.details["summary"] = get_str(a, "summary");
+  r.observation = "Examination finished with status " + r.finish_status + ".";
+  return r;
+}
+
+}  // namespace russ::rt

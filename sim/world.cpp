@@ -1,0 +1,118 @@
+// The simulated examination: respiration, instructions, movement (see world.h).
+#include "sim/world.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.h"
+
+namespace russ::sim {
+
+Instruction instruction_from_name(const std::string& n) {
+  if (n == "breath_hold") return Instruction::BreathHold;
+  if (n == "breathe_normally") return Instruction::BreatheNormally;
+  if (n == "hold_still") return Instruction::HoldStill;
+  if (n == "turn_left") return Instruction::TurnLeft;
+  if (n == "turn_right") return Instruction::TurnRight;
+  if (n == "lie_supine") return Instruction::LieSupine;
+  if (n == "lie_prone") return Instruction::LieProne;
+  if (n == "arms_up") return Instruction::ArmsUp;
+  fail("unknown instruction '" + n + "'",
+       "use breath_hold, breathe_normally, hold_still, turn_left, turn_right, lie_supine, lie_prone or arms_up");
+}
+
+World::World(uint64_t seed, Position initial, Organ target)
+    : seed_(seed), patient_(Patient::generate(seed)), target_(target), rng_(seed ^ 0xA5A5F00DULL),
+      position_(initial), initial_(initial), move_p_(patient_.traits().move_p) {
+  if (patient_.traits().gas_obscures_target) patient_.add_obscuring_gas(target, initial);
+  // Start at a random phase of the breathing cycle.
+  time_ = rng_.uniform(0, patient_.traits().resp_period_s);
+}
+
+Rigid World::body_pose() const { return moved_ * patient_.body_to_world(position_); }
+
+double World::resp_shift(double t) const {
+  const PatientTraits& tr = patient_.traits();
+  if (holding_breath(t)) return tr.resp_deep_m;
+  return tr.resp_free_m * 0.5 * (1.0 - std::cos(2 * 3.14159265358979 * t / tr.resp_period_s));
+}
+
+PatientReply World::instruct(Instruction ins, double duration_s) {
+  PatientReply r;
+  switch (ins) {
+    case Instruction::BreathHold: {
+      const double p_fail = hold_requests_ == 0 ? patient_.traits().breath_hold_fail_p : 0.08;
+      ++hold_requests_;
+      time_ += 3.0;  // breathe in deeply
+      if (rng_.bernoulli(p_fail)) {
+        hold_ = false;
+        r.complied = false;
+        r.words = "The patient coughed and kept breathing instead of holding the breath.";
+      } else {
+        hold_ = true;
+        hold_start_ = time_;
+        hold_until_ = time_ + std::min(duration_s > 0 ? duration_s : 15.0, patient_.traits().hold_endurance_s);
+        r.words = "The patient took a deep breath and is holding it.";
+      }
+      break;
+    }
+    case Instruction::BreatheNormally:
+      hold_ = false;
+      r.words = "The patient is breathing normally.";
+      break;
+    case Instruction::HoldStill:
+      move_p_ *= 0.1;
+      r.words = "The patient is lying still.";
+      break;
+    case Instruction::ArmsUp:
+      arms_up_ = true;
+      time_ += 3.0;
+      r.words = "The patient raised the arms above the head, widening the intercostal spaces.";
+      break;
+    case Instruction::TurnLeft:
+    case Instruction::TurnRight:
+    case Instruction::LieSupine:
+    case Instruction::LieProne: {
+      const Position to = ins == Instruction::TurnLeft    ? Position::LeftLateral
+                          : ins == Instruction::TurnRight ? Position::RightLateral
+                          : ins == Instruction::LieSupine ? Position::Supine
+                                                          : Position::Prone;
+      time_ += 10.0;
+      if (to != position_) {
+        position_ = to;
+        moved_ = {};
+        patient_.remove_obscuring_gas();  // the gas pocket moves away with the change of position
+        r.words = std::string("The patient is now lying ") + (to == Position::Supine ? "on the back"
+                                                             : to == Position::Prone ? "face down"
+                                                             : to == Position::LeftLateral ? "on the left side"
+                                                                                           : "on the right side") + ".";
+      } else {
+        r.words = std::string("The patient is already lying ") + position_name(to) + ".";
+      }
+      hold_ = false;
+      break;
+    }
+  }
+  r.breath_held = holding_breath(time_);
+  r.position = position_;
+  return r;
+}
+
+int World::draw_movement(int frames) {
+  if (frames <= 0 || !rng_.bernoulli(move_p_)) return -1;
+  return static_cast<int>(rng_.uniform(0.2, 0.8) * frames);
+}
+
+void World::apply_movement() {
+  const double ang = rng_.uniform(0, 6.2831853);
+  const double mag = rng_.uniform(0.006, 0.014);
+  Rigid m;
+  m.t = Vec3(mag * std::cos(ang), mag * std::sin(ang), 0);
+  m.R = axis_angle(Vec3::UnitZ(), rng_.normal(0, 0.02));
+  // Rotate about the body's current centre, not the world origin.
+  const Vec3 c = body_pose().t;
+  Rigid about{m.R, c - m.R * c + m.t};
+  moved_ = about * moved_;
+}
+
+}  // namespace russ::sim

@@ -1,0 +1,66 @@
+// World — the simulated examination room around one patient: the clock, respiration (free breathing,
+// breath hold on instruction, holds that fail or end early), the patient's position on the bed, spoken
+// instructions and their answers, and spontaneous movement. Deterministic per seed: every random draw comes
+// from the world's own stream in call order.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "sim/patient.h"
+#include "sim/random.h"
+
+namespace russ::sim {
+
+enum class Instruction { BreathHold, BreatheNormally, HoldStill, TurnLeft, TurnRight, LieSupine, LieProne, ArmsUp };
+Instruction instruction_from_name(const std::string& name);  // catalog names; throws russ::Error
+
+struct PatientReply {
+  bool complied = true;
+  bool breath_held = false;   // holding now
+  Position position = Position::Supine;
+  std::string words;          // what the patient says / does, one sentence
+};
+
+class World {
+ public:
+  World(uint64_t seed, Position initial, Organ target);
+
+  const Patient& patient() const { return patient_; }
+  uint64_t seed() const { return seed_; }
+  Organ target() const { return target_; }
+  double time() const { return time_; }
+  void advance(double dt) { time_ += dt; }
+
+  Position position() const { return position_; }
+  // World pose of the body frame now (position on the bed plus any movement the patient made).
+  Rigid body_pose() const;
+  // Caudal displacement (m) of a shape with respiratory gain 1 at time t.
+  double resp_shift(double t) const;
+  bool holding_breath(double t) const { return hold_ && t >= hold_start_ && t <= hold_until_; }
+  double hold_until() const { return hold_until_; }
+  bool arms_up() const { return arms_up_; }
+
+  PatientReply instruct(Instruction ins, double duration_s);
+  // Whether the patient moves during a sweep of `frames` frames: the frame index at which, or -1.
+  int draw_movement(int frames);
+  // The patient shifts on the bed (a few mm to a centimetre and a half).
+  void apply_movement();
+
+ private:
+  uint64_t seed_;
+  Patient patient_;
+  Organ target_;
+  Rng rng_;
+  double time_ = 0;
+  Position position_;
+  Position initial_;
+  bool hold_ = false;
+  double hold_start_ = 0, hold_until_ = 0;
+  int hold_requests_ = 0;
+  bool arms_up_ = false;
+  double move_p_;
+  Rigid moved_ = {};
+};
+
+}  // namespace russ::sim
