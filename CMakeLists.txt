@@ -13,7 +13,7 @@ endif()
 option(RUSS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RUSS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(RUSS_WITH_TORCH "Build the libtorch modules (model and above); OFF builds the torch-free core only" ON)
-set(RUSS_TORCH_MODULES model rollout trainer eval)
+set(RUSS_TORCH_MODULES model rollout trainer)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

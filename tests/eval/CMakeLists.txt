@@ -1,0 +1,1 @@
+russ_add_test(eval SOURCES metrics_test.cpp LIBS russ_eval_core)
