@@ -6,8 +6,9 @@ add_executable(russ
   cmd_reward.cpp
   cmd_demo.cpp
   cmd_sim.cpp
+  cmd_dataset.cpp
 )
-target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_runtime CLI11::CLI11)
+target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_runtime russ_datasets CLI11::CLI11)
 if(TARGET russ_model)
   target_sources(russ PRIVATE cmd_model.cpp)
   target_link_libraries(russ PRIVATE russ_model)

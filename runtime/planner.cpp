@@ -147,13 +147,13 @@ std::optional<SurfaceHit> project_radial(const PointCloud& cloud, const BodyFram
   double best = -1;
   Vec3 sum = Vec3::Zero();
   int n = 0;
-  // Outermost points within 6 mm of the radial line; average those within 4 mm of the outermost.
+  // Outermost points within 9 mm of the radial line; average those within 4 mm of the outermost.
   std::vector<std::pair<double, Vec3>> near;
   for (const Vec3& q : cloud.points) {
     const Vec3 v = q - A;
     const double s = v.dot(d);
     if (s <= 0) continue;
-    if ((v - s * d).squaredNorm() > 0.006 * 0.006) continue;
+    if ((v - s * d).squaredNorm() > 0.009 * 0.009) continue;
     near.push_back({s, q});
     best = std::max(best, s);
   }
@@ -177,8 +177,11 @@ Pose probe_pose(const BodyFrame& body, const Vec3& point, const Vec3& normal, co
   if (orientation == "longitudinal") x = lon;
   else if (orientation == "transverse") x = tr;
   else {
-    const Vec3 a = (lon + tr).normalized(), b = (lon - tr).normalized();
-    x = std::abs(a.dot(travel)) >= std::abs(b.dot(travel)) ? a : b;
+    // Oblique: 45° between longitudinal and transverse, turned toward the direction of travel when the path
+    // has a transverse component; a purely craniocaudal path uses lon + tr.
+    const double ct = travel.dot(tr), cl = travel.dot(lon);
+    const double sgn = std::abs(ct) > 0.2 && ct * cl < 0 ? -1.0 : 1.0;
+    x = (lon + sgn * tr).normalized();
   }
   Pose p;
   p.p = point;
@@ -193,17 +196,20 @@ Plan project_nodes(const PointCloud& cloud, const BodyFrame& body, const std::ve
   Plan plan;
   plan.nodes = nodes;
   std::vector<SurfaceHit> hits;
+  plan.nodes.clear();
   for (const PathNode& n : nodes) {
     auto h = project_radial(cloud, body, n.y, n.phi);
-    if (!h) {
-      plan.message = "the body surface at a path point was not seen by the camera";
-      return plan;
-    }
+    if (!h) continue;  // a hole in the cloud: skip the node (the safety check bounds the resulting step)
     hits.push_back(*h);
+    plan.nodes.push_back(n);
+  }
+  if (hits.size() < 2) {
+    plan.message = "the body surface along the path was not seen by the camera";
+    return plan;
   }
   for (size_t i = 0; i < hits.size(); ++i) {
-    const Vec3 travel = hits.size() > 1 ? (hits[std::min(i + 1, hits.size() - 1)].point - hits[i == 0 ? 0 : i - 1].point).normalized()
-                                        : body.axes.col(1);
+    // One travel direction for the whole path, so an oblique plane keeps its sense from waypoint to waypoint.
+    const Vec3 travel = (hits.back().point - hits.front().point).normalized();
     Waypoint w;
     w.surface_point = hits[i].point;
     w.normal = hits[i].normal;
@@ -214,8 +220,19 @@ Plan project_nodes(const PointCloud& cloud, const BodyFrame& body, const std::ve
   return plan;
 }
 
+namespace {
+// Organ-specific offsets from the landmark line (as RUSSAgent's planner applies per organ): lateral mm
+// toward the patient's left (+) / right (-) for organs that lie beside a midline landmark path.
+double organ_lateral_offset_mm(const std::string& organ) {
+  if (organ == "ivc") return -20;
+  if (organ == "aorta") return 10;
+  return 0;
+}
+}  // namespace
+
 Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atlas, const PlanRequest& req, double spacing) {
   Plan plan;
+  std::vector<double> aim;  // per landmark: the original angle when it had to be moved, else NaN
   auto locate = [&](const std::string& code, PathNode& node) -> bool {
     auto it = atlas.landmarks.find(code);
     if (it == atlas.landmarks.end()) {
@@ -224,16 +241,17 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
     }
     node.y = it->second.first * body.length;
     node.phi = it->second.second;
-    // Step toward the upward-facing side until the surface there was seen and is reachable (≥ 3 cm above the bed).
+    // Step toward the upward-facing side until the surface there was seen and faces sideways or up.
     const double up_phi = body.phi_of(body.to_base(Vec3(0, node.y, 0)) + Vec3(0, 0, 1));
     const double dir = wrap(up_phi - node.phi) >= 0 ? 1.0 : -1.0;
     for (int step = 0; step <= 36; ++step) {
       const double phi = node.phi + dir * step * (kPi / 36);
       auto h = project_radial(cloud, body, node.y, phi);
-      if (h && h->point.z() > body.origin.z() - (body.position == "supine" || body.position == "prone" ? body.b : body.a) + 0.03) {
+      if (h && h->normal.z() > -0.05) {
         if (step > 0)
           plan.notes.push_back(code + " lies against the bed; using the nearest reachable point " +
-                               std::to_string(int(std::round(step * 5.0))) + " degrees around the body");
+                               std::to_string(int(std::round(step * 5.0))) + " degrees around the body, probe angled toward it");
+        aim.push_back(step > 0 ? node.phi : std::nan(""));
         node.phi = phi;
         return true;
       }
@@ -243,6 +261,18 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
   };
   PathNode s, e;
   if (!locate(req.start, s) || !locate(req.end, e)) return plan;
+  // Organ-specific lateral offset, converted to an angle on the cross-section.
+  const double off = organ_lateral_offset_mm(req.organ) * 1e-3;
+  if (off != 0) {
+    for (PathNode* n : {&s, &e}) {
+      const double rho = std::hypot(body.a * std::sin(n->phi), body.b * std::cos(n->phi));
+      // d(phi) for a lateral displacement on the anterior/posterior surface: x = a sin(phi).
+      const double dx = std::abs(std::cos(n->phi)) > 0.3 ? off / (body.a * std::cos(n->phi)) : off / rho;
+      n->phi += dx;
+    }
+    plan.notes.push_back("path offset " + std::to_string(int(std::abs(off) * 1e3)) + " mm to the patient's " +
+                         (off < 0 ? "right" : "left") + " of the landmark line for the " + req.organ);
+  }
   // Path in (y, phi); phi interpolated the short way round.
   const double dphi = wrap(e.phi - s.phi);
   const double rho = 0.5 * (body.a + body.b);
@@ -254,6 +284,27 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
     nodes.push_back({s.y + t * (e.y - s.y), s.phi + t * dphi});
   }
   Plan p = project_nodes(cloud, body, nodes, req.orientation);
+  // A landmark that had to be moved: angle the probe (≤ 25°) back toward where it lies.
+  for (int end = 0; end < 2 && p.ok; ++end) {
+    const double orig = aim[end];
+    if (std::isnan(orig)) continue;
+    const PathNode& moved = end == 0 ? s : e;
+    for (Waypoint& w : p.trajectory.waypoints) {
+      const Vec3 toward = body.to_base(Vec3(body.a * std::sin(orig), body.to_body(w.surface_point).y(), -body.b * std::cos(orig))) -
+                          body.to_base(Vec3(body.a * std::sin(moved.phi), body.to_body(w.surface_point).y(), -body.b * std::cos(moved.phi)));
+      Vec3 t = toward - w.normal * w.normal.dot(toward);
+      if (t.norm() < 1e-6) continue;
+      t.normalize();
+      const double tau = 25.0 * kPi / 180;
+      const Vec3 z = (-w.normal * std::cos(tau) + t * std::sin(tau)).normalized();
+      Vec3 x = w.pose.R.col(0) - z * z.dot(w.pose.R.col(0));
+      x.normalize();
+      w.pose.R.col(0) = x;
+      w.pose.R.col(2) = z;
+      w.pose.R.col(1) = z.cross(x);
+    }
+    break;
+  }
   p.notes = plan.notes;
   return p;
 }

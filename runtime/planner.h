@@ -44,7 +44,7 @@ BodyFrame register_body(const PointCloud& cloud, const std::string& position, do
 struct SurfaceHit {
   Vec3 point, normal;  // normal points out of the body
 };
-// Where the radial line at (y, phi) meets the cloud (outermost points within 6 mm of it); nullopt when no
+// Where the radial line at (y, phi) meets the cloud (outermost points within 9 mm of it); nullopt when no
 // point is close — the surface there was not seen (e.g. it lies against the bed).
 std::optional<SurfaceHit> project_radial(const PointCloud& cloud, const BodyFrame& body, double y, double phi);
 // PCA normal of the cloud around p (neighbours within `radius`), oriented away from the body axis.

@@ -12,7 +12,7 @@ namespace russ::rt {
 using nlohmann::json;
 
 ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, Policy* policy, const std::string& out_dir,
-                         const EpisodeOptions& options) {
+                         const EpisodeOptions& options, const std::string& task_in) {
   SimBackend sim(seed, g.patient_position, g.organ, g.side);
   ToolBox tools(hb.catalog, sim.devices(), population_atlas(), g.patient_position);
   ExpertPolicy expert;
@@ -22,7 +22,7 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
     make_dirs(out_dir);
     opt.log_path = out_dir + "/episode.jsonl";
   }
-  const std::string task = g.queries.empty() ? g.title : g.queries.front();
+  const std::string task = !task_in.empty() ? task_in : g.queries.empty() ? g.title : g.queries.front();
   ScanOutcome out;
   out.episode = run_episode(pol, tools, hb.catalog, g, task, opt);
   out.success = evaluate_success(g, out.episode, hb.catalog, sim, tools.state());
@@ -41,6 +41,7 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
                  {"end", episode_end_name(out.episode.end)},
                  {"finish_status", out.episode.finish_status},
                  {"visible_mm2", int(out.success.best_visible_mm2)},
+                 {"section_mm2", int(out.success.best_section_mm2)},
                  {"wall_ms", out.episode.wall_ms}};
   if (!out_dir.empty()) {
     write_file_atomic(out_dir + "/summary.json", out.summary.dump(2) + "\n");

@@ -22,8 +22,8 @@ struct ScanOutcome {
   nlohmann::json summary;             // {"guideline","seed","success","steps","tools","branches","failure",...}
 };
 
-// `policy` null: the expert. `out_dir` "": write nothing.
+// `policy` null: the expert. `out_dir` "": write nothing. `task` "": the guideline's first example query.
 ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, Policy* policy = nullptr,
-                         const std::string& out_dir = "", const EpisodeOptions& options = {});
+                         const std::string& out_dir = "", const EpisodeOptions& options = {}, const std::string& task = "");
 
 }  // namespace russ::rt

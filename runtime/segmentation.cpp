@@ -60,7 +60,8 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
   const int below = int(20 / dr_mm);
   for (int i = 0; i < N; ++i)
     for (int k = near; k < S; ++k) {
-      const float v = sm.at<float>(k, i);
+      // Bone surfaces are one or two samples thick: threshold them before smoothing.
+      const float v = ap.bone ? img.at<float>(k, i) : sm.at<float>(k, i);
       bool in = v >= ap.lo && v <= ap.hi;
       if (ap.anechoic) in = in && k + 4 < signal_end[i];
       else if (ap.bone) {
@@ -72,7 +73,7 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
       if (in) mask.at<uint8_t>(k, i) = 255;
     }
   const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
-  cv::morphologyEx(mask, mask, cv::MORPH_OPEN, ap.bone ? cv::Mat() : k3);
+  if (!ap.bone) cv::morphologyEx(mask, mask, cv::MORPH_OPEN, k3);
   cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 7)));
   if (ap.fill_holes) {
     cv::Mat inv = 255 - mask, flood = inv.clone();

@@ -1,6 +1,8 @@
 // Ground-truth success check of a simulated examination (see success.h).
 #include "runtime/success.h"
 
+#include <algorithm>
+
 #include "reward/dense_reward.h"
 #include "sim/anatomy.h"
 
@@ -8,7 +10,7 @@ namespace russ::rt {
 
 nlohmann::json SuccessReport::to_json() const {
   return {{"success", success}, {"visualized", visualized}, {"required_done", required_done}, {"finished", finished},
-          {"best_visible_mm2", best_visible_mm2}, {"best_fraction", best_fraction}, {"missing_steps", missing_steps},
+          {"best_visible_mm2", best_visible_mm2}, {"best_fraction", best_fraction}, {"best_section_mm2", best_section_mm2}, {"missing_steps", missing_steps},
           {"failure", failure}};
 }
 
@@ -33,6 +35,7 @@ SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const Tool
   for (const UltrasoundFrame& f : state.last_sweep) {
     const sim::OrganSection& s = sim.truth(f.id);
     const double frac = s.area_mm2 > 0 ? s.visible_mm2 / s.area_mm2 : 0;
+    r.best_section_mm2 = std::max(r.best_section_mm2, s.area_mm2);
     if (s.visible_mm2 > r.best_visible_mm2) r.best_visible_mm2 = s.visible_mm2, r.best_fraction = frac;
     if (s.visible_mm2 >= min_area && (sim::organ_is_bone(target) || frac >= 0.6)) r.visualized = true;
   }
@@ -47,12 +50,13 @@ SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const Tool
       if (rec.valid && rec.call && call_matches(s.call, *rec.call, catalog)) done = true;
     if (!done) r.required_done = false, r.missing_steps.push_back(s.id);
   }
-  r.success = r.visualized && r.required_done && r.finished;
+  r.success = r.visualized && r.required_done && r.finished && ep.finish_status == "success";
   if (!r.finished) r.failure = std::string("episode ended by ") + episode_end_name(ep.end);
   else if (!r.visualized)
     r.failure = std::string(sim::organ_name(target)) + " not visualised in the final sweep (best " +
                 std::to_string(int(r.best_visible_mm2)) + " mm² unshadowed, need " + std::to_string(int(min_area)) + ")";
   else if (!r.required_done) r.failure = "required steps not done: " + r.missing_steps.front();
+  else if (ep.finish_status != "success") r.failure = "the policy finished with status " + ep.finish_status;
   return r;
 }
 

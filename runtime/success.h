@@ -3,7 +3,7 @@
 // the final sweep, with at least 60 % of that cross-section unshadowed (bone: its surface only) — and every
 // required step of the guideline was done (non-optional, non-terminal steps that are unconditional or whose
 // condition holds on the final observations; done = a valid call with the step's tool and matching scored
-// arguments), and the episode ended with finish. Uses the simulator's ground truth.
+// arguments), and the episode ended with finish(status success). Uses the simulator's ground truth.
 #pragma once
 
 #include <string>
@@ -23,6 +23,7 @@ struct SuccessReport {
   bool finished = false;
   double best_visible_mm2 = 0;
   double best_fraction = 0;
+  double best_section_mm2 = 0;       // largest in-plane cross-section, shadowed or not
   std::vector<std::string> missing_steps;
   std::string failure;               // "" on success, else the first reason
   nlohmann::json to_json() const;

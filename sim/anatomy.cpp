@@ -53,7 +53,7 @@ double visibility_min_area_mm2(Organ o) {
     case Organ::PortalVein: case Organ::IliacLeft: case Organ::IliacRight: return 50;
     case Organ::HepatorenalRecess: case Organ::SplenorenalRecess: return 30;
     case Organ::Appendix: return 15;
-    case Organ::LumbarSpine: case Organ::ThoracicSpine: case Organ::Sacrum: return 25;
+    case Organ::LumbarSpine: case Organ::ThoracicSpine: case Organ::Sacrum: return 10;
     default: return 100;
   }
 }

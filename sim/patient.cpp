@@ -290,7 +290,7 @@ Patient Patient::generate(uint64_t seed) {
       Tissue::RecessFat, Organ::HepatorenalRecess, 16, 0.8);
 
   // --- Spleen (left posterolateral under ribs 9–11).
-  const Vec3 spleen_c(a - fat - 0.05, lvl("T11") + rng.normal(0, 0.008), -0.32 * b);
+  const Vec3 spleen_c(a - fat - 0.05, lvl("T11") + rng.normal(0, 0.008), -0.15 * b);
   add(Ellipsoid::make(spleen_c, Vec3(0.028, 0.058, 0.042), axis_angle(Vec3::UnitZ(), -0.35)), Tissue::Spleen,
       Organ::Spleen, 11, 0.9);
   add(Ellipsoid::make(kid_l + Vec3(0.012, 0.035, 0.02), Vec3(0.02, 0.022, 0.0035), axis_angle(Vec3::UnitX(), -0.5)),
@@ -320,7 +320,7 @@ Patient Patient::generate(uint64_t seed) {
   // --- Sigmoid colon (left iliac fossa to midline) and appendix (McBurney's point).
   {
     const double zs = b - fat - 0.035;
-    std::vector<Vec3> path = {Vec3(0.07 * (a / 0.15), 0.085, zs - 0.01), Vec3(0.045, 0.06, zs), Vec3(0.005, 0.065, zs - 0.01)};
+    std::vector<Vec3> path = {Vec3(0.5 * a, 0.115 * s, zs - 0.01), Vec3(0.045, 0.095 * s, zs), Vec3(0.005, 0.085 * s, zs - 0.01)};
     tube(path, 0.012, Tissue::GutWall, Organ::SigmoidColon, 17, 0);
     tube(path, 0.0065, Tissue::GutContent, Organ::Bowel, 18, 0);
     const Vec3 mcb(-0.36 * a, 0.115 * s, b - fat - 0.03);

@@ -235,7 +235,7 @@ OrganSection organ_section(const SimFrame& f, Organ o) {
       const double r_mm = (sp.radius_m + sp.sample_depth(k)) * 1e3;
       const double area = r_mm * dtheta * dr_mm;
       s.area_mm2 += area;
-      const bool seen = f.line_contact[i] && f.transmit_db[f.index(i, k)] > -20.f;
+      const bool seen = f.line_contact[i] && f.transmit_db[f.index(i, k)] > -30.f;
       if (seen) {
         s.visible_mm2 += area;
         lat += area * r_mm * std::sin(th);

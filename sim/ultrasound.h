@@ -23,7 +23,7 @@ struct ProbeSpec {
   double depth_m = 0.16;
   double freq_mhz = 3.5;
   double dynamic_range_db = 50;
-  double tgc_db_per_cm = 3.5;   // compensates ≈0.5 dB/cm/MHz soft tissue two-way
+  double tgc_db_per_cm = 4.5;   // compensates ≈0.65 dB/cm/MHz soft tissue two-way
 
   double line_angle(int i) const { return (double(i) / (lines - 1) - 0.5) * fov_rad; }
   double sample_depth(int k) const { return (k + 0.5) * depth_m / samples; }
@@ -36,7 +36,7 @@ struct SimFrame {
   std::vector<float> bmode;         // lines × samples, line-major, display values in [0, 1]
   std::vector<uint8_t> tissue;      // ground truth tissue per sample
   std::vector<uint8_t> organ;       // ground truth organ per sample
-  std::vector<float> transmit_db;   // two-way transmitted intensity after TGC, dB (shadow ≪ -20)
+  std::vector<float> transmit_db;   // two-way transmitted intensity after TGC, dB (shadow ≪ -30)
   std::vector<uint8_t> line_contact;  // 1 if the scanline's element is coupled to the skin
   Rigid probe_pose;                 // world pose the frame was taken at
   double time_s = 0;
