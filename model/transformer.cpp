@@ -9,6 +9,23 @@
 
 namespace russ::model {
 
+namespace {
+
+// y = x Wᵀ + b. A single-row fp32 input goes through gemv: OpenBLAS's sgemm with M = 1 measured 4x slower than
+// mv for a 1536x256 weight here (170 vs 39 µs), and single rows are every batch-1 decode step.
+torch::Tensor dense(const torch::Tensor& x, const torch::Tensor& w, const torch::Tensor& b = {}) {
+  if (x.numel() == x.size(-1) && x.scalar_type() == torch::kFloat32 && x.device().is_cpu()) {
+    std::vector<int64_t> shape = x.sizes().vec();
+    shape.back() = w.size(0);
+    torch::Tensor y = torch::mv(w, x.reshape({-1}));
+    if (b.defined()) y = y + b;
+    return y.view(shape);
+  }
+  return torch::nn::functional::linear(x, w, b);
+}
+
+}  // namespace
+
 // ---- small modules -------------------------------------------------------------------------------------------
 
 struct WeightImpl : torch::nn::Module {  // a module holding one "weight" (embed_tokens, lm_head)
@@ -16,6 +33,39 @@ struct WeightImpl : torch::nn::Module {  // a module holding one "weight" (embed
     weight = register_parameter("weight", torch::empty({rows, cols}, opts));
   }
   torch::Tensor weight;
+};
+
+// Inference-only concatenation of several linear weights ([q; k; v] or [gate; up]) so one GEMM streams them all.
+// Rebuilt whenever a source weight changes (tensor version counter or storage), used only without autograd and
+// when none of the sources has an active unmerged LoRA adapter.
+struct FusedLinear {
+  torch::Tensor weight, bias;
+  std::vector<std::pair<const void*, uint32_t>> stamp;
+
+  static bool usable(const std::vector<LoraLinear>& parts) {
+    if (torch::GradMode::is_enabled()) return false;
+    for (const auto& p : parts)
+      if (p->has_adapter() && p->adapter_enabled && !p->merged) return false;
+    return true;
+  }
+  const FusedLinear& refresh(const std::vector<LoraLinear>& parts) {
+    std::vector<std::pair<const void*, uint32_t>> now;
+    for (const auto& p : parts) now.emplace_back(p->weight.data_ptr(), p->weight._version());
+    if (now != stamp || !weight.defined() || weight.device() != parts[0]->weight.device() ||
+        weight.scalar_type() != parts[0]->weight.scalar_type()) {
+      c10::InferenceMode normal_tensors(false);  // usable later outside inference mode too
+      torch::NoGradGuard no_grad;
+      std::vector<torch::Tensor> ws, bs;
+      for (const auto& p : parts) {
+        ws.push_back(p->weight);
+        if (p->bias.defined()) bs.push_back(p->bias);
+      }
+      weight = torch::cat(ws, 0);
+      bias = bs.size() == parts.size() ? torch::cat(bs, 0) : torch::Tensor();
+      stamp = now;
+    }
+    return *this;
+  }
 };
 
 struct AttentionImpl : torch::nn::Module {
@@ -31,6 +81,7 @@ struct AttentionImpl : torch::nn::Module {
   }
   LoraLinear q_proj{nullptr}, k_proj{nullptr}, v_proj{nullptr}, o_proj{nullptr};
   RMSNorm q_norm{nullptr}, k_norm{nullptr};
+  FusedLinear qkv;
 };
 
 struct MlpImpl : torch::nn::Module {
@@ -40,9 +91,16 @@ struct MlpImpl : torch::nn::Module {
     down_proj = register_module("down_proj", LoraLinear(c.intermediate_size, c.hidden_size, false, o));
   }
   torch::Tensor forward(const torch::Tensor& x) {
+    const std::vector<LoraLinear> parts = {gate_proj, up_proj};
+    if (FusedLinear::usable(parts)) {
+      const int64_t I = gate_proj->out_features;
+      const torch::Tensor gu = dense(x, gate_up.refresh(parts).weight);
+      return down_proj->forward(torch::silu(gu.narrow(-1, 0, I)).mul_(gu.narrow(-1, I, I)));
+    }
     return down_proj->forward(torch::silu(gate_proj->forward(x)) * up_proj->forward(x));
   }
   LoraLinear gate_proj{nullptr}, up_proj{nullptr}, down_proj{nullptr};
+  FusedLinear gate_up;
 };
 
 struct DecoderLayerImpl : torch::nn::Module {
@@ -85,10 +143,10 @@ LoraLinearImpl::LoraLinearImpl(int64_t in, int64_t out, bool with_bias, const to
 }
 
 torch::Tensor LoraLinearImpl::forward(const torch::Tensor& x) {
-  torch::Tensor y = torch::nn::functional::linear(x, weight, bias);
+  torch::Tensor y = dense(x, weight, bias);
   if (lora_A.defined() && adapter_enabled && !merged) {
     const torch::Tensor xd = (dropout > 0.0 && is_training()) ? torch::dropout(x, dropout, true) : x;
-    y = torch::add(y, torch::nn::functional::linear(torch::nn::functional::linear(xd, lora_A), lora_B), scaling);
+    y = torch::add(y, dense(dense(xd, lora_A), lora_B), scaling);
   }
   return y;
 }
@@ -126,9 +184,9 @@ RMSNormImpl::RMSNormImpl(int64_t dim, double eps_, const torch::TensorOptions& o
 
 torch::Tensor RMSNormImpl::forward(const torch::Tensor& x) {
   // HF: variance in fp32, normalise, cast back to the input dtype, then scale by the weight.
-  if (x.scalar_type() == torch::kFloat32) return x * torch::rsqrt(x.pow(2).mean(-1, true) + eps) * weight;
+  if (x.scalar_type() == torch::kFloat32) return x * x.pow(2).mean(-1, true).add_(eps).rsqrt_() * weight;
   const torch::Tensor xf = x.to(torch::kFloat32);
-  return (xf * torch::rsqrt(xf.pow(2).mean(-1, true) + eps)).to(x.scalar_type()) * weight;
+  return (xf * xf.pow(2).mean(-1, true).add_(eps).rsqrt_()).to(x.scalar_type()) * weight;
 }
 
 // ---- CausalLM --------------------------------------------------------------------------------------------------
@@ -151,9 +209,19 @@ torch::Tensor attention(AttentionImpl& a, const ModelConfig& c, const torch::Ten
                         const torch::Tensor& sin_half, const torch::Tensor& mask, KvCache* cache, size_t layer) {
   const int64_t B = h.size(0), L = h.size(1), H = c.num_attention_heads, KV = c.num_key_value_heads, D = c.head_dim;
   const int64_t G = H / KV;
-  torch::Tensor q = a.q_proj->forward(h).view({B, L, H, D});
-  torch::Tensor k = a.k_proj->forward(h).view({B, L, KV, D});
-  torch::Tensor v = a.v_proj->forward(h).view({B, L, KV, D});
+  torch::Tensor q, k, v;
+  const std::vector<LoraLinear> parts = {a.q_proj, a.k_proj, a.v_proj};
+  if (FusedLinear::usable(parts)) {
+    const FusedLinear& f = a.qkv.refresh(parts);
+    const torch::Tensor qkv = dense(h, f.weight, f.bias);
+    q = qkv.narrow(-1, 0, H * D).view({B, L, H, D});
+    k = qkv.narrow(-1, H * D, KV * D).view({B, L, KV, D});
+    v = qkv.narrow(-1, (H + KV) * D, KV * D).view({B, L, KV, D});
+  } else {
+    q = a.q_proj->forward(h).view({B, L, H, D});
+    k = a.k_proj->forward(h).view({B, L, KV, D});
+    v = a.v_proj->forward(h).view({B, L, KV, D});
+  }
   if (c.qk_norm) {
     q = a.q_norm->forward(q);
     k = a.k_norm->forward(k);
@@ -204,8 +272,9 @@ void CausalLMImpl::init_weights(uint64_t seed, double std) {
   }
 }
 
-std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& positions, int64_t len) {
-  const int64_t need = positions.defined() ? positions.max().item<int64_t>() + 1 : len;
+std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& positions, int64_t len,
+                                                           int64_t max_position) {
+  const int64_t need = std::max(len, max_position);
   const int64_t D = cfg_.head_dim;
   if (!rope_cos_.defined() || rope_cos_.size(0) < need || rope_cos_.scalar_type() != dtype() ||
       rope_cos_.device() != device()) {
@@ -227,11 +296,11 @@ std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& 
   return {rope_cos_.index_select(0, flat).view({B, L, 1, D}), rope_sin_.index_select(0, flat).view({B, L, 1, D / 2})};
 }
 
-torch::Tensor CausalLMImpl::run(const torch::Tensor& ids, const torch::Tensor& positions, const torch::Tensor& mask,
-                                KvCache* cache) {
+torch::Tensor CausalLMImpl::run(const torch::Tensor& ids, const torch::Tensor& positions, int64_t max_position,
+                                const torch::Tensor& mask, KvCache* cache) {
   if (ids.dim() != 2) fail("model input ids must be [batch, length]");
   const int64_t L = ids.size(1);
-  auto [cos, sin_half] = rope(positions, L);
+  auto [cos, sin_half] = rope(positions, L, max_position);
   torch::Tensor x = torch::embedding(embed_weight(), ids);
   for (size_t i = 0; i < model_->layer_ptrs.size(); ++i) {
     DecoderLayerImpl& layer = *model_->layer_ptrs[i];
@@ -251,7 +320,7 @@ torch::Tensor CausalLMImpl::hidden_states(const torch::Tensor& ids, const torch:
                     .masked_fill_(causal.logical_not(), mask_value(dtype()))
                     .view({1, 1, L, L})
               : torch::Tensor();
-    return run(ids, {}, mask, nullptr);
+    return run(ids, {}, L, mask, nullptr);
   }
   const torch::Tensor valid = attention_mask.to(torch::kBool);
   const torch::Tensor positions = (valid.to(torch::kInt64).cumsum(1) - 1).clamp_min(0);
@@ -259,11 +328,11 @@ torch::Tensor CausalLMImpl::hidden_states(const torch::Tensor& ids, const torch:
   const torch::Tensor mask = torch::zeros(allowed.sizes(), embed_weight().options().requires_grad(false))
                                  .masked_fill_(allowed.logical_not(), mask_value(dtype()))
                                  .unsqueeze(1);
-  return run(ids, positions, mask, nullptr);
+  return run(ids, positions, L, mask, nullptr);
 }
 
 torch::Tensor CausalLMImpl::logits(const torch::Tensor& hidden) {
-  return torch::nn::functional::linear(hidden, cfg_.tie_word_embeddings ? embed_weight() : lm_head_weight_);
+  return dense(hidden, cfg_.tie_word_embeddings ? embed_weight() : lm_head_weight_);
 }
 
 torch::Tensor CausalLMImpl::forward(const torch::Tensor& ids, const torch::Tensor& attention_mask) {
@@ -290,16 +359,18 @@ torch::Tensor CausalLMImpl::forward_cached(const torch::Tensor& ids, KvCache& ca
   if (S > cache.capacity)
     fail("KV cache capacity " + std::to_string(cache.capacity) + " exceeded (" + std::to_string(S) + " tokens)",
          "allocate the cache with room for prompt + max_new_tokens");
-  torch::Tensor valid;
+  torch::Tensor positions;  // each row's RoPE positions: padding does not advance them
   if (attention_mask.defined()) {
-    valid = attention_mask.to(torch::kBool);
+    const torch::Tensor valid = attention_mask.to(torch::kBool);
     if (!cache.any_padding && !valid.all().item<bool>()) cache.any_padding = true;
+    positions = (cache.next_pos.unsqueeze(1) + valid.to(torch::kInt64).cumsum(1) - 1).clamp_min(0);
+    cache.key_valid.narrow(1, past, L).copy_(valid);
+    cache.next_pos.add_(valid.sum(1));
   } else {
-    valid = torch::ones({B, L}, ids.options().dtype(torch::kBool));
+    positions = cache.next_pos.unsqueeze(1) + torch::arange(L, ids.options().dtype(torch::kInt64)).unsqueeze(0);
+    cache.key_valid.narrow(1, past, L).fill_(true);
+    cache.next_pos.add_(L);
   }
-  const torch::Tensor positions = (cache.next_pos.unsqueeze(1) + valid.to(torch::kInt64).cumsum(1) - 1).clamp_min(0);
-  cache.key_valid.narrow(1, past, L).copy_(valid);
-  cache.next_pos.add_(valid.sum(1));
   torch::Tensor mask;
   if (L > 1 || cache.any_padding) {
     const auto i64 = ids.options().dtype(torch::kInt64);
@@ -310,7 +381,7 @@ torch::Tensor CausalLMImpl::forward_cached(const torch::Tensor& ids, KvCache& ca
                .masked_fill_(allowed.logical_not(), mask_value(dtype()))
                .unsqueeze(1);
   }
-  torch::Tensor hidden = run(ids, positions, mask, &cache);
+  torch::Tensor hidden = run(ids, positions, S, mask, &cache);  // positions never exceed the cell index
   cache.length = S;
   return hidden;
 }

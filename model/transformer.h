@@ -113,9 +113,11 @@ class CausalLMImpl : public torch::nn::Module {
   int64_t num_parameters() const;
 
  private:
-  torch::Tensor run(const torch::Tensor& ids, const torch::Tensor& positions, const torch::Tensor& mask,
-                    KvCache* cache);
-  std::pair<torch::Tensor, torch::Tensor> rope(const torch::Tensor& positions, int64_t len);
+  torch::Tensor run(const torch::Tensor& ids, const torch::Tensor& positions, int64_t max_position,
+                    const torch::Tensor& mask, KvCache* cache);
+  // cos [b, L, 1, D] and sin half-table [b, L, 1, D/2] for positions (or 0..len-1 when undefined); every
+  // position is below max_position.
+  std::pair<torch::Tensor, torch::Tensor> rope(const torch::Tensor& positions, int64_t len, int64_t max_position);
 
   ModelConfig cfg_;
   std::shared_ptr<DecoderModelImpl> model_;

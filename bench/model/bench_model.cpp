@@ -1,16 +1,19 @@
 // bench_model: the model-core figures of docs/performance.md on the default model size (ModelConfig defaults:
 // hidden 256, 4 layers, 4 heads / 2 KV heads, head_dim 64, intermediate 768, vocab 4000), random weights.
-//   bench_model train   [--steps N]          forward + backward + AdamW on LoRA r16 (all linear), batch 8 x 256
+//   bench_model train   [--steps N] [--autocast bf16]  forward + backward + AdamW on LoRA r16 (all linear), batch 8 x 256
 //   bench_model decode  [--batch B] [--new N] greedy generation from 16-token prompts, tokens/s over all rows
 //   bench_model kvcache [--new N]            256 tokens with the KV cache vs recomputing the prefix every step
-// Common: --threads T (default 1), --malloc tuned|default (tcmalloc: LD_PRELOAD it and pass --malloc default).
+// Common: --dtype float32|bfloat16 (decode, kvcache), --threads T (default 1), --malloc tuned|default (tcmalloc: LD_PRELOAD it and pass --malloc default).
 // Prints one JSON line with the figure, the settings and the peak RSS.
 #include <sys/resource.h>
+#include <time.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <string>
+
+#include <ATen/autocast_mode.h>
 
 #include "model/generate.h"
 #include "model/runtime.h"
@@ -23,19 +26,30 @@ namespace {
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
+// CPU seconds of the whole process (all threads). On a shared machine wall time includes waiting for a core;
+// with one intra-op and one OpenBLAS thread, tokens per CPU second is the single-core throughput.
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+double g_cpu_s = 0;  // CPU seconds of the last timed region
+
 double peak_rss_mib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   return u.ru_maxrss / 1024.0;
 }
 
+torch::ScalarType g_dtype = torch::kFloat32;  // --dtype: weights and activations of the decode benchmarks
+
 CausalLM default_model() {
-  CausalLM m(ModelConfig{});
+  CausalLM m(ModelConfig{}, g_dtype);
   m->init_weights(1);
   return m;
 }
 
-double bench_train(int steps) {
+double bench_train(int steps, bool autocast_bf16) {
   CausalLM m = default_model();
   LoraConfig lc;
   lc.r = 16;
@@ -46,16 +60,23 @@ double bench_train(int steps) {
   const int64_t B = 8, L = 256, V = m->config().vocab_size;
   const torch::Tensor ids = torch::randint(0, V, {B, L + 1}, torch::kInt64);
   const torch::Tensor x = ids.narrow(1, 0, L), y = ids.narrow(1, 1, L);
+  if (autocast_bf16) {  // linear/matmul in bf16 (oneDNN, avx512_bf16), norms/softmax/loss in fp32
+    at::autocast::set_cpu_enabled(true);
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+  }
   auto step = [&] {
     opt.zero_grad();
     const torch::Tensor logits = m->forward(x);
     const torch::Tensor loss = torch::nn::functional::cross_entropy(logits.reshape({-1, V}), y.reshape({-1}));
     loss.backward();
     opt.step();
+    if (autocast_bf16) at::autocast::clear_cache();
   };
   for (int i = 0; i < 2; ++i) step();  // warm-up
   const auto t0 = Clock::now();
+  const double c0 = cpu_seconds();
   for (int i = 0; i < steps; ++i) step();
+  g_cpu_s = cpu_seconds() - c0;
   return double(B * L * steps) / seconds_since(t0);
 }
 
@@ -71,13 +92,15 @@ double bench_decode(int batch, int new_tokens) {
     for (int i = 0; i < 16; ++i) prompts[b].push_back((b * 31 + i * 7) % 4000);
   gen.generate(prompts, opt);  // warm-up
   const auto t0 = Clock::now();
+  const double c0 = cpu_seconds();
   const auto out = gen.generate(prompts, opt);
+  g_cpu_s = cpu_seconds() - c0;
   size_t n = 0;
   for (const auto& o : out) n += o.tokens.size();
   return double(n) / seconds_since(t0);
 }
 
-// Seconds to produce `n` tokens at batch 1 from a 1-token prompt: cached vs full recomputation each step.
+// CPU seconds to produce `n` tokens at batch 1 from a 1-token prompt: cached vs full recomputation each step.
 std::pair<double, double> bench_kvcache(int n) {
   CausalLM m = default_model();
   m->eval();
@@ -93,12 +116,12 @@ std::pair<double, double> bench_kvcache(int n) {
     for (int i = 0; i < n; ++i) seq = torch::cat({seq, m->forward(seq).select(1, -1).argmax(-1, true)}, 1);
   };
   cached();
-  auto t0 = Clock::now();
+  double c0 = cpu_seconds();
   cached();
-  const double with_cache = seconds_since(t0);
-  t0 = Clock::now();
+  const double with_cache = cpu_seconds() - c0;
+  c0 = cpu_seconds();
   recompute();
-  return {with_cache, seconds_since(t0)};
+  return {with_cache, cpu_seconds() - c0};
 }
 
 }  // namespace
@@ -111,11 +134,14 @@ int main(int argc, char** argv) {
   const std::string mode = argv[1];
   RuntimeOptions ro;
   int steps = 10, batch = 1, new_tokens = 256;
+  bool autocast_bf16 = false;
   for (int i = 2; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--threads") ro.threads = std::stoi(v);
     else if (k == "--malloc") ro.tune_malloc = v == "tuned";
     else if (k == "--steps") steps = std::stoi(v);
+    else if (k == "--autocast") autocast_bf16 = v == "bf16";
+    else if (k == "--dtype") g_dtype = dtype_from_name(v);
     else if (k == "--batch") batch = std::stoi(v);
     else if (k == "--new") new_tokens = std::stoi(v);
     else {
@@ -127,19 +153,20 @@ int main(int argc, char** argv) {
   const char* preload = std::getenv("LD_PRELOAD");
   const std::string alloc = preload && std::strstr(preload, "tcmalloc") ? "tcmalloc" : "glibc";
   if (mode == "train") {
-    const double tps = bench_train(steps);
-    std::printf("{\"bench\": \"train_lora_r16\", \"tokens_per_s\": %.0f, \"runtime\": \"%s\", \"allocator\": \"%s\", "
-                "\"peak_rss_mib\": %.0f}\n", tps, runtime.c_str(), alloc.c_str(), peak_rss_mib());
+    const double tps = bench_train(steps, autocast_bf16);
+    std::printf("{\"bench\": \"train_lora_r16\", \"tokens_per_s\": %.0f, \"tokens_per_cpu_s\": %.0f, \"precision\": \"%s\", \"runtime\": \"%s\", "
+                "\"allocator\": \"%s\", \"peak_rss_mib\": %.0f}\n", tps, steps * 2048 / g_cpu_s, autocast_bf16 ? "autocast-bf16" : "fp32",
+                runtime.c_str(), alloc.c_str(), peak_rss_mib());
   } else if (mode == "decode") {
     const double tps = bench_decode(batch, new_tokens);
-    std::printf("{\"bench\": \"decode\", \"batch\": %d, \"new_tokens\": %d, \"tokens_per_s\": %.0f, \"runtime\": \"%s\", "
-                "\"allocator\": \"%s\", \"peak_rss_mib\": %.0f}\n", batch, new_tokens, tps, runtime.c_str(),
-                alloc.c_str(), peak_rss_mib());
+    std::printf("{\"bench\": \"decode\", \"batch\": %d, \"new_tokens\": %d, \"tokens_per_s\": %.0f, \"tokens_per_cpu_s\": %.0f, \"dtype\": \"%s\", "
+                "\"runtime\": \"%s\", \"allocator\": \"%s\", \"peak_rss_mib\": %.0f}\n", batch, new_tokens, tps, batch * new_tokens / g_cpu_s,
+                dtype_name(g_dtype).c_str(), runtime.c_str(), alloc.c_str(), peak_rss_mib());
   } else if (mode == "kvcache") {
     const auto [c, r] = bench_kvcache(new_tokens);
-    std::printf("{\"bench\": \"kvcache\", \"tokens\": %d, \"cached_s\": %.3f, \"recompute_s\": %.3f, \"speedup\": %.1f, "
-                "\"runtime\": \"%s\", \"peak_rss_mib\": %.0f}\n", new_tokens, c, r, r / c, runtime.c_str(),
-                peak_rss_mib());
+    std::printf("{\"bench\": \"kvcache\", \"tokens\": %d, \"cached_cpu_s\": %.3f, \"recompute_cpu_s\": %.3f, \"speedup\": %.1f, "
+                "\"dtype\": \"%s\", \"runtime\": \"%s\", \"peak_rss_mib\": %.0f}\n", new_tokens, c, r, r / c,
+                dtype_name(g_dtype).c_str(), runtime.c_str(), peak_rss_mib());
   } else {
     std::fprintf(stderr, "unknown mode %s\n", mode.c_str());
     return 2;
