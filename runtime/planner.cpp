@@ -195,13 +195,26 @@ Plan project_nodes(const PointCloud& cloud, const BodyFrame& body, const std::ve
                    const std::string& orientation) {
   Plan plan;
   plan.nodes = nodes;
+  std::vector<std::optional<SurfaceHit>> raw;
+  for (const PathNode& n : nodes) raw.push_back(project_radial(cloud, body, n.y, n.phi));
+  // Holes in the cloud: interpolate between the nearest projected nodes; drop unseen ends.
   std::vector<SurfaceHit> hits;
   plan.nodes.clear();
-  for (const PathNode& n : nodes) {
-    auto h = project_radial(cloud, body, n.y, n.phi);
-    if (!h) continue;  // a hole in the cloud: skip the node (the safety check bounds the resulting step)
-    hits.push_back(*h);
-    plan.nodes.push_back(n);
+  int prev = -1;
+  for (int i = 0; i < int(raw.size()); ++i) {
+    if (!raw[i]) continue;
+    if (prev >= 0)
+      for (int j = prev + 1; j < i; ++j) {
+        const double t = double(j - prev) / (i - prev);
+        SurfaceHit h;
+        h.point = (1 - t) * raw[prev]->point + t * raw[i]->point;
+        h.normal = ((1 - t) * raw[prev]->normal + t * raw[i]->normal).normalized();
+        hits.push_back(h);
+        plan.nodes.push_back(nodes[j]);
+      }
+    hits.push_back(*raw[i]);
+    plan.nodes.push_back(nodes[i]);
+    prev = i;
   }
   if (hits.size() < 2) {
     plan.message = "the body surface along the path was not seen by the camera";

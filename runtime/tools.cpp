@@ -336,14 +336,33 @@ ToolResult ToolBox::refine_trajectory(const json& a) {
   bool refined = false;
   double shift = 0;
   if (!centred && state_.body && !state_.nodes.empty()) {
-    shift = std::clamp(offset, -max_shift, max_shift);
+    // Shift along the image's lateral axis so that the beam through the re-projected waypoint passes through
+    // the organ's 3-D centre (a plain surface shift under-corrects on a curved body: the normals turn).
+    size_t ref = 0;
+    double dmin = 1e9;
+    for (size_t i = 0; i < state_.trajectory.waypoints.size(); ++i) {
+      const double d = (state_.trajectory.waypoints[i].surface_point - centre).norm();
+      if (d < dmin) dmin = d, ref = i;
+    }
+    const Vec3 p0 = state_.trajectory.waypoints[ref].surface_point;
+    double best_s = std::clamp(offset, -max_shift, max_shift), best_lat = 1e9;
+    for (double s = -max_shift; s <= max_shift + 1e-9; s += 1.0) {
+      const Vec3 p = p0 + xaxis * (s * 1e-3);
+      const auto h = project_radial(state_.cloud, *state_.body, state_.body->to_body(p).y(), state_.body->phi_of(p));
+      if (!h) continue;
+      const Vec3 beam = -h->normal;
+      const Vec3 to_c = centre - h->point;
+      const double lat_m = (to_c - beam * beam.dot(to_c)).dot(xaxis);
+      if (std::abs(lat_m) < best_lat) best_lat = std::abs(lat_m), best_s = s;
+    }
+    shift = best_s;
     std::vector<PathNode> moved;
     for (size_t i = 0; i < state_.nodes.size(); ++i) {
       const Vec3 p = state_.trajectory.waypoints[i].surface_point + xaxis * (shift * 1e-3);
       moved.push_back({state_.body->to_body(p).y(), state_.body->phi_of(p)});
     }
     const Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
-    if (plan.ok) {
+    if (plan.ok && std::abs(shift) >= 0.5) {
       state_.nodes = plan.nodes;
       state_.trajectory = plan.trajectory;
       state_.refined_shift_mm += shift;

@@ -1,0 +1,112 @@
+// Agent loop and expert: the expert follows a guideline to success and logs one JSONL line per step; the
+// expert's decisions obey the README semantics (when/then/max); invalid calls and unparseable responses
+// become observations, never crashes.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "guidelines/handbook.h"
+#include "runtime/scan.h"
+#include "runtime/sim_backend.h"
+
+using namespace russ;
+using namespace russ::rt;
+
+namespace {
+const Handbook& handbook() {
+  static const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
+  return hb;
+}
+class GarbagePolicy : public Policy {
+ public:
+  std::string name() const override { return "garbage"; }
+  std::string respond(const History&) override { return "I think I will just move the robot somewhere."; }
+};
+}  // namespace
+
+TEST(Episode, ExpertScansTheRightKidneyAndLogsEveryStep) {
+  const Guideline& g = handbook().get("kidney_right_flank");
+  const std::string dir = ::testing::TempDir() + "/russ_episode_test";
+  const ScanOutcome o = run_sim_scan(handbook(), g, 1, nullptr, dir);
+  EXPECT_TRUE(o.success.success) << o.success.failure;
+  EXPECT_EQ(o.episode.end, EpisodeEnd::Finished);
+  std::ifstream log(dir + "/episode.jsonl");
+  std::string line;
+  int lines = 0;
+  while (std::getline(log, line)) {
+    const auto j = nlohmann::json::parse(line);
+    EXPECT_EQ(j.at("step").get<int>(), lines);
+    EXPECT_TRUE(j.at("valid").get<bool>());
+    EXPECT_EQ(j.at("history").size(), size_t(lines));
+    ++lines;
+  }
+  EXPECT_EQ(lines, int(o.episode.history.steps.size()));
+  EXPECT_EQ(o.summary.at("tools").front(), "execute_robot");
+  EXPECT_EQ(o.summary.at("tools").back(), "finish");
+}
+
+TEST(Episode, ExpertIsDeterministicPerSeed) {
+  const Guideline& g = handbook().get("gallbladder_subcostal");
+  const ScanOutcome a = run_sim_scan(handbook(), g, 4), b = run_sim_scan(handbook(), g, 4);
+  EXPECT_EQ(a.summary.at("tools"), b.summary.at("tools"));
+  EXPECT_EQ(a.summary.at("branches"), b.summary.at("branches"));
+}
+
+TEST(Expert, FollowsWhenAndThenWithMaxCounts) {
+  // Replay a fabricated history on kidney_right_flank: the contact step's jump is taken while
+  // contact_adjusted is true, at most 3 times.
+  const Guideline& g = handbook().get("kidney_right_flank");
+  History h;
+  h.guideline = &g;
+  auto push = [&](const std::string& tool, nlohmann::json observes) {
+    StepRecord r;
+    r.result = {{"tool", tool}, {"status", "ok"}, {"observes", observes}};
+    h.steps.push_back(r);
+  };
+  push("execute_robot", {{"frames", 0}, {"captured_views", 3}, {"patient_moved", false}, {"breath_held", false}});
+  push("plan_trajectory", {{"planned", true}, {"waypoints", 10}, {"path_length_mm", 40.0}});
+  for (int i = 0; i < 4; ++i) {
+    push("execute_robot", {{"frames", 10}, {"captured_views", 0}, {"patient_moved", false}, {"breath_held", false}});
+    ExpertDecision d = expert_decide(g, h);
+    ASSERT_EQ(g.steps[d.step].id, "contact");  // still skipped: the patient did not move
+    push("adjust_contact", {{"contact", "poor"}, {"mean_confidence", 0.3}, {"contact_adjusted", true}, {"force_limit_reached", false}});
+  }
+  // After three jumps the fourth adjustment falls through to refine.
+  const ExpertDecision d = expert_decide(g, h);
+  EXPECT_EQ(g.steps[d.step].id, "refine");
+  int jumps = 0, nexts = 0;
+  for (const BranchEvent& b : d.branches)
+    if (b.step == "contact") (b.taken ? jumps : nexts)++;
+  EXPECT_EQ(jumps, 3);
+  EXPECT_EQ(nexts, 1);
+}
+
+TEST(Tools, InvalidCallsBecomeObservations) {
+  SimBackend sim(1, "supine", "kidney", "right");
+  ToolBox tools(handbook().catalog, sim.devices(), population_atlas(), "supine");
+  const ToolResult a = tools.run({"execute_robot", {{"target", "trajectory"}, {"purpose", "scan"}, {"speed_mm_s", 500}}});
+  EXPECT_EQ(a.status, "invalid");
+  EXPECT_NE(a.observation.find("speed_mm_s"), std::string::npos);
+  const ToolResult b = tools.run({"teleport", {}});
+  EXPECT_EQ(b.status, "invalid");
+  const ToolResult c = tools.run({"execute_robot", {{"target", "trajectory"}, {"purpose", "scan"}, {"speed_mm_s", 10}}});
+  EXPECT_EQ(c.status, "failed");  // nothing planned
+  EXPECT_NE(c.observation.find("plan_trajectory"), std::string::npos);
+  const ToolResult d = tools.run({"execute_robot", {{"target", "pose"}, {"pose", "home"}, {"purpose", "reposition"}, {"speed_mm_s", 40}}});
+  EXPECT_EQ(d.status, "ok");
+  EXPECT_EQ(d.observes.size(), 4u);  // exactly the catalog's observes for execute_robot
+}
+
+TEST(Episode, UnparseableResponsesAreObservedUntilTheStepLimit) {
+  const Guideline& g = handbook().get("kidney_right_flank");
+  SimBackend sim(1, "supine", "kidney", "right");
+  ToolBox tools(handbook().catalog, sim.devices(), population_atlas(), "supine");
+  GarbagePolicy p;
+  EpisodeOptions opt;
+  opt.max_steps = 5;
+  const Episode ep = run_episode(p, tools, handbook().catalog, g, "scan the right kidney", opt);
+  EXPECT_EQ(ep.end, EpisodeEnd::StepLimit);
+  ASSERT_EQ(ep.history.steps.size(), 5u);
+  EXPECT_FALSE(ep.history.steps[0].valid);
+  EXPECT_NE(ep.history.steps[0].observation.find("could not be used"), std::string::npos);
+}
