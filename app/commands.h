@@ -18,6 +18,7 @@ void register_tools(CLI::App& app);
 void register_reward(CLI::App& app);
 void register_sim(CLI::App& app);
 void register_demo(CLI::App& app);
+void register_dataset(CLI::App& app);
 
 // Model front ends (app/cmd_model.cpp), built when libtorch is (RUSS_WITH_MODEL).
 void register_tokenizer(CLI::App& app);

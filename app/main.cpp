@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   russ::app::register_reward(app);
   russ::app::register_sim(app);
   russ::app::register_demo(app);
+  russ::app::register_dataset(app);
 #ifdef RUSS_WITH_MODEL
   russ::app::configure_runtime();
   russ::app::register_tokenizer(app);

@@ -1,5 +1,6 @@
 # russ_datasets: SFT trace datasets — the shared chat template, the teacher LLM client (OpenAI-compatible
-# HTTP), teacher judgement, and the held-out leakage check. Torch-free.
+# HTTP), teacher judgement, rationales, synthetic tool-use tasks, the trace builder over the simulator, and
+# the held-out leakage check. Torch-free.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 add_library(russ_datasets
@@ -10,5 +11,6 @@ add_library(russ_datasets
   rationale.cpp
   trace.cpp
   synthetic_tasks.cpp
+  builder.cpp
 )
-target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines PRIVATE PkgConfig::HTTPLIB)
+target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines russ_runtime PRIVATE PkgConfig::HTTPLIB)

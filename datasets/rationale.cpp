@@ -1,6 +1,7 @@
 // Implementation of the expert rationale writer.
 #include "datasets/rationale.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <initializer_list>
@@ -81,69 +82,45 @@ std::string sarg(const json& a, const char* key) {
   return s;
 }
 
+// "k v, k v" in the catalog's own key names — the reasoning names every value it copies, and, being
+// key-value shaped rather than handbook prose, never quotes guideline text.
+std::string key_values(const json& a, const std::vector<std::string>& skip = {}) {
+  std::vector<std::string> kv;
+  for (auto it = a.begin(); it != a.end(); ++it) {
+    if (std::find(skip.begin(), skip.end(), it.key()) != skip.end()) continue;
+    kv.push_back(it.key() + " " + (it.value().is_string() ? it.value().get<std::string>() : num(it.value())));
+  }
+  return text::join(kv, ", ");
+}
+
 std::string action(const ToolCall& call, std::mt19937& rng) {
   const json& a = call.arguments;
+  std::string head;
+  std::vector<std::string> skip;
   if (call.name == "execute_robot") {
-    if (sarg(a, "target") == "pose") {
-      static const char* const v[] = {"I move the robot to the %s pose at %s mm/s", "the robot goes to the %s pose at %s mm/s",
-                                      "I send the arm to %s at %s mm/s"};
-      char buf[256];
-      std::snprintf(buf, sizeof buf, pick(v, rng), sarg(a, "pose").c_str(), arg(a, "speed_mm_s").c_str());
-      std::string s = buf;
-      if (sarg(a, "purpose") == "rgbd_capture") s += pick({" to capture the RGB-D views", " for the RGB-D capture", " so the camera sees the body"}, rng);
-      return s;
-    }
-    static const char* const v[] = {"I sweep along the trajectory at %s mm/s with %s N", "I run the scan at %s mm/s under %s N of contact force",
-                                    "the probe follows the planned path at %s mm/s pressing with %s N"};
-    char buf[256];
-    std::snprintf(buf, sizeof buf, pick(v, rng), arg(a, "speed_mm_s").c_str(), arg(a, "force_n").c_str());
-    return buf;
+    if (sarg(a, "target") == "pose")
+      head = sarg(a, "purpose") == "rgbd_capture" ? pick({"RGB-D capture first", "the camera needs the overview", "capture pose"}, rng)
+                                                  : pick({"robot to a named pose", "pose move", "repositioning move"}, rng);
+    else
+      head = pick({"scan sweep", "sweep the probe", "run the trajectory"}, rng);
+  } else if (call.name == "plan_trajectory") {
+    head = std::string(pick({"trajectory plan for the ", "plan the sweep over the ", "planner target "}, rng)) + organ_name(sarg(a, "organ"));
+  } else if (call.name == "adjust_contact") {
+    head = pick({"contact check on the confidence map", "confidence-map contact check", "contact evaluation"}, rng);
+  } else if (call.name == "refine_trajectory") {
+    head = std::string(pick({"segmentation and refinement of the ", "refine around the ", "localise the "}, rng)) + organ_name(sarg(a, "organ"));
+  } else if (call.name == "voice_guidance") {
+    head = pick({"patient instruction", "voice guidance", "spoken instruction"}, rng);
+    skip.push_back("message");
+  } else if (call.name == "finish") {
+    head = sarg(a, "status") == "success" ? pick({"examination complete", "done, target shown", "finish as success"}, rng)
+                                          : pick({"examination failed", "stop, target not shown", "finish as failed"}, rng);
+    skip.push_back("summary");
+  } else {
+    head = std::string(pick({"call ", "use ", "next tool "}, rng)) + call.name;
   }
-  if (call.name == "plan_trajectory") {
-    static const char* const v[] = {"I plan a %s %s sweep of the %s from %s to %s", "the plan is a %s %s path over the %s, %s to %s",
-                                    "I let the planner build a %s %s trajectory for the %s from %s to %s"};
-    char buf[512];
-    std::snprintf(buf, sizeof buf, pick(v, rng), sarg(a, "probe_orientation").c_str(), sarg(a, "side").c_str(),
-                  organ_name(sarg(a, "organ")).c_str(), sarg(a, "start").c_str(), sarg(a, "end").c_str());
-    return buf;
-  }
-  if (call.name == "adjust_contact") {
-    static const char* const v[] = {"I check the contact against a mean confidence of %s, with %s N steps up to %s N",
-                                    "the confidence map must reach %s; each correction adds %s N, capped at %s N",
-                                    "I evaluate contact with threshold %s, force step %s N and limit %s N"};
-    char buf[256];
-    std::snprintf(buf, sizeof buf, pick(v, rng), arg(a, "min_confidence").c_str(), arg(a, "force_step_n").c_str(), arg(a, "max_force_n").c_str());
-    return buf;
-  }
-  if (call.name == "refine_trajectory") {
-    static const char* const v[] = {"I segment the %s and refine if it is more than %s mm off-centre, shifting at most %s mm",
-                                    "refinement checks the %s against a %s mm tolerance with a %s mm shift limit",
-                                    "I localise the %s in the sweep (tolerance %s mm, max shift %s mm)"};
-    char buf[256];
-    std::snprintf(buf, sizeof buf, pick(v, rng), organ_name(sarg(a, "organ")).c_str(), arg(a, "tolerance_mm").c_str(), arg(a, "max_shift_mm").c_str());
-    return buf;
-  }
-  if (call.name == "voice_guidance") {
-    std::string instr = sarg(a, "instruction");
-    std::string words = instr;
-    for (auto& c : words)
-      if (c == '_') c = ' ';
-    std::string s = std::string(pick({"I tell the patient: ", "I ask the patient to ", "voice guidance: "}, rng));
-    s += words + " (" + instr + ")";
-    if (a.contains("duration_s")) s += " for " + arg(a, "duration_s") + " s";
-    return s;
-  }
-  if (call.name == "finish") {
-    const std::string st = sarg(a, "status");
-    return st == "success" ? pick({"I finish with status success", "the examination is complete: success",
-                                                        "I end the scan as a success"}, rng)
-                           : pick({"I finish with status failed", "the examination ends as failed",
-                                                        "I stop and report failure"}, rng);
-  }
-  std::vector<std::string> kv;
-  for (auto it = a.begin(); it != a.end(); ++it)
-    kv.push_back(it.key() + " " + (it.value().is_string() ? it.value().get<std::string>() : num(it.value())));
-  return std::string(pick({"I call ", "the call is ", "I use "}, rng)) + call.name + (kv.empty() ? "" : " with " + text::join(kv, ", "));
+  const std::string kv = key_values(a, skip);
+  return head + " (" + call.name + (kv.empty() ? "" : ": " + kv) + ")";
 }
 
 }  // namespace

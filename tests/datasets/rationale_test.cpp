@@ -32,8 +32,8 @@ TEST(Rationale, JumpBackNamesTheReasonAndTheAttempt) {
   const std::string r = write_rationale({&g, d, g.steps[static_cast<size_t>(d.step)].call, &v, "adjust_contact"}, rng);
   EXPECT_NE(r.find("the contact had to be adjusted"), std::string::npos) << r;
   EXPECT_NE(r.find("repeat 1 of 3"), std::string::npos) << r;
-  EXPECT_NE(r.find("10 mm/s"), std::string::npos) << r;
-  EXPECT_NE(r.find("8 N"), std::string::npos) << r;
+  EXPECT_NE(r.find("speed_mm_s 10"), std::string::npos) << r;
+  EXPECT_NE(r.find("force_n 8"), std::string::npos) << r;
   EXPECT_NO_THROW(render_response(r, g.steps[static_cast<size_t>(d.step)].call)) << "no protocol tags inside";
 }
 

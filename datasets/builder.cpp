@@ -1,0 +1,332 @@
+// Implementation of the SFT trace dataset builder and its statistics.
+#include "datasets/builder.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "common/progress.h"
+#include "common/text.h"
+#include "datasets/leakage.h"
+#include "datasets/rationale.h"
+#include "datasets/teacher.h"
+#include "datasets/trace.h"
+#include "guidelines/workflow.h"
+#include "runtime/expert.h"
+#include "runtime/scan.h"
+
+namespace russ {
+
+using nlohmann::json;
+
+void read_config(ConfigReader& r, TeacherConfig& c) {
+  r.optional("enabled", c.enabled);
+  read_config(r, c.client);  // the client keys sit beside "enabled"
+}
+
+static void read_config(ConfigReader& r, ChatTemplateConfig& c) {
+  r.one_of("form", c.form, {"compact", "full"});
+  r.optional("max_history_turns", c.max_history_turns);
+}
+
+void read_config(ConfigReader& r, DatasetConfig& c) {
+  r.accept("_comment");
+  r.one_of("split", c.split, {"train", "heldout", "all"});
+  r.optional("guidelines", c.guidelines);
+  r.optional("seeds_per_guideline", c.seeds_per_guideline);
+  int64_t first = static_cast<int64_t>(c.first_seed);
+  r.optional("first_seed", first);
+  c.first_seed = static_cast<uint64_t>(first);
+  r.optional("val_fraction", c.val_fraction);
+  r.optional("only_successful", c.only_successful);
+  r.optional("allow_heldout", c.allow_heldout);
+  r.section("chat_template", c.chat_template);
+  r.section("teacher", c.teacher);
+  if (c.seeds_per_guideline < 1) r.error("seeds_per_guideline", "seeds_per_guideline must be >= 1");
+  if (first < 0) r.error("first_seed", "first_seed must be >= 0");
+  if (c.val_fraction < 0 || c.val_fraction >= 1) r.error("val_fraction", "val_fraction must be in [0, 1)");
+  if (c.split != "train" && !c.allow_heldout)
+    r.error("split", "split '" + c.split + "' includes held-out guidelines", "held-out guidelines never enter training data; set allow_heldout only for evaluation trace sets");
+}
+
+json to_json(const DatasetConfig& c) {
+  json teacher = to_json(c.teacher.client);
+  teacher["enabled"] = c.teacher.enabled;
+  return {{"split", c.split},
+          {"guidelines", c.guidelines},
+          {"seeds_per_guideline", c.seeds_per_guideline},
+          {"first_seed", c.first_seed},
+          {"val_fraction", c.val_fraction},
+          {"only_successful", c.only_successful},
+          {"allow_heldout", c.allow_heldout},
+          {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
+          {"teacher", teacher}};
+}
+
+namespace {
+
+// Replays the guideline workflow over a history and returns the decision for the next step.
+StepDecision replay(const Guideline& g, const rt::History& h, ObservationVars& vars) {
+  GuidelineWorkflow wf(g);
+  vars.clear();
+  StepDecision d = wf.start(vars);
+  for (const rt::StepRecord& rec : h.steps) {
+    if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes"))
+      for (const auto& [k, v] : rec.result["observes"].items()) vars[k] = v;
+    d = wf.advance(vars);
+  }
+  return d;
+}
+
+// The expert's reasoning for the dataset: the shared rationale writer, seeded per episode and step.
+class WorkflowRationale : public rt::RationaleWriter {
+ public:
+  explicit WorkflowRationale(uint64_t seed) : seed_(seed) {}
+  std::string write(const Guideline& g, int step, const rt::History& h) const override {
+    ObservationVars vars;
+    const StepDecision d = replay(g, h, vars);
+    if (d.step != step)
+      fail("workflow replay disagrees with the expert on guideline '" + g.id + "' (step " + std::to_string(step + 1) + " vs " +
+           std::to_string(d.step + 1) + ")", "the two implementations of the annotation semantics must agree; this is a bug");
+    std::mt19937 rng(static_cast<uint32_t>(seed_ * 1000003u + h.steps.size() * 7919u + 11u));
+    const std::string last = h.steps.empty() || !h.steps.back().call ? "" : h.steps.back().call->name;
+    return write_rationale({&g, d, g.steps[static_cast<size_t>(step)].call, &vars, last}, rng);
+  }
+
+ private:
+  uint64_t seed_;
+};
+
+std::string branch_label(const Guideline& g, const StepDecision& d) {
+  if (d.via_jump) return g.steps[static_cast<size_t>(d.jump_from)].id + ".then.jump";
+  std::vector<std::string> parts;
+  if (d.jump_exhausted && d.jump_from >= 0) parts.push_back(g.steps[static_cast<size_t>(d.jump_from)].id + ".then.exhausted");
+  for (int k : d.skipped) parts.push_back(g.steps[static_cast<size_t>(k)].id + ".when.skipped");
+  if (g.steps[static_cast<size_t>(d.step)].when) parts.push_back(g.steps[static_cast<size_t>(d.step)].id + ".when.applies");
+  return parts.empty() ? "linear" : text::join(parts, "+");
+}
+
+// Every branch key a guideline can produce.
+std::set<std::string> possible_branches(const Guideline& g) {
+  std::set<std::string> out;
+  for (const auto& s : g.steps) {
+    if (s.when) {
+      out.insert(s.id + ".when.applies");
+      out.insert(s.id + ".when.skipped");
+    }
+    if (s.then) out.insert(s.id + ".then.jump");
+  }
+  return out;
+}
+
+std::string jsonl(const std::vector<json>& records) {
+  std::string s;
+  for (const auto& r : records) s += r.dump() + "\n";
+  return s;
+}
+
+}  // namespace
+
+DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const std::string& out_dir) {
+  std::vector<const Guideline*> guidelines;
+  for (const Guideline* g : hb.split(cfg.split))
+    if (cfg.guidelines.empty() || std::find(cfg.guidelines.begin(), cfg.guidelines.end(), g->id) != cfg.guidelines.end())
+      guidelines.push_back(g);
+  for (const auto& id : cfg.guidelines)
+    if (!hb.find(id)) hb.get(id);  // throws with a suggestion
+  for (const Guideline* g : guidelines)
+    if (g->split == "heldout" && !cfg.allow_heldout)
+      fail("guideline '" + g->id + "' is held out", "held-out guidelines never enter training data");
+  if (guidelines.empty()) fail("no guidelines in split '" + cfg.split + "'");
+  const ChatTemplate tmpl(cfg.chat_template, hb.catalog.openai_tools());
+  const ChatTemplate teacher_tmpl({"full", 0}, hb.catalog.openai_tools());
+  std::unique_ptr<OpenAIClient> teacher;
+  if (cfg.teacher.enabled) teacher = std::make_unique<OpenAIClient>(cfg.teacher.client);
+  TeacherStats tstats;
+
+  std::vector<json> train, val;
+  std::vector<std::pair<std::string, std::string>> trained_texts;
+  std::map<std::string, size_t> tools_used, branch_counts;
+  json per_guideline = json::object();
+  size_t episodes = 0, expert_success = 0;
+  const int n_val = static_cast<int>(std::round(cfg.val_fraction * cfg.seeds_per_guideline));
+
+  ProgressBar bar("dataset", static_cast<long>(guidelines.size()) * cfg.seeds_per_guideline);
+  long done = 0;
+  for (const Guideline* g : guidelines) {
+    std::set<std::string> seen_branches;
+    size_t g_success = 0, g_kept = 0;
+    for (int i = 0; i < cfg.seeds_per_guideline; ++i) {
+      const uint64_t seed = cfg.first_seed + static_cast<uint64_t>(i);
+      const std::string query = g->queries[seed % g->queries.size()];
+      rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
+      const rt::ScanOutcome out = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, query);
+      bar.update(++done, g->id);
+      ++episodes;
+      const bool success = out.success.success;
+      expert_success += success;
+      g_success += success;
+      if (cfg.only_successful && !success) continue;
+      ++g_kept;
+
+      TraceEpisode ep;
+      ep.id = g->id + "/s" + std::to_string(seed);
+      ep.guideline = g->id;
+      ep.split = g->split;
+      ep.seed = seed;
+      ep.query = query;
+      ep.guideline_text = g->render();
+      ep.tools = hb.catalog.openai_tools();
+      ep.success = success;
+      GuidelineWorkflow wf(*g);
+      ObservationVars vars;
+      StepDecision d = wf.start(vars);
+      for (const rt::StepRecord& rec : out.episode.history.steps) {
+        if (!rec.call) fail("the expert produced an unparseable response on " + ep.id);
+        TraceTurn t;
+        t.response = rec.response;
+        t.call = *rec.call;
+        t.observation = rec.observation;
+        t.guideline_step = d.step >= 0 ? g->steps[static_cast<size_t>(d.step)].id : "";
+        t.branch = d.step >= 0 ? branch_label(*g, d) : "linear";
+        t.source = "expert";
+        for (const auto& b : text::split(t.branch, '+'))
+          if (b != "linear") seen_branches.insert(b), ++branch_counts[b];
+        ++tools_used[t.call.name];
+        ep.turns.push_back(t);
+        if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes"))
+          for (const auto& [k, v] : rec.result["observes"].items()) vars[k] = v;
+        d = wf.advance(vars);
+      }
+      if (teacher) {
+        std::vector<json> requests;
+        for (size_t k = 0; k < ep.turns.size(); ++k) requests.push_back(teacher_tmpl.openai_messages(ep.prompt_before(k)));
+        const auto replies = teacher->chat_many(requests, hb.catalog.openai_tools());
+        for (size_t k = 0; k < ep.turns.size(); ++k) {
+          ++tstats.requested;
+          if (!replies[k].ok) {
+            ++tstats.request_failures;
+            continue;
+          }
+          const TeacherJudgement j = judge_teacher_response(replies[k].text, ep.turns[k].call, hb.catalog);
+          tstats.add(j.verdict);
+          if (j.verdict != TeacherVerdict::Rejected) {
+            ep.turns[k].response = j.response;
+            ep.turns[k].source = "teacher";
+          }
+        }
+      }
+      auto records = episode_records(ep, tmpl);
+      const bool is_val = i >= cfg.seeds_per_guideline - n_val;
+      if (!is_val && !ep.turns.empty())
+        trained_texts.emplace_back(ep.id, tmpl.render_prompt(ep.prompt_before(ep.turns.size() - 1)) + tmpl.render_target(ep.turns.back().response));
+      auto& dst = is_val ? val : train;
+      for (auto& r : records) dst.push_back(std::move(r));
+    }
+    const auto possible = possible_branches(*g);
+    json missing = json::array();
+    for (const auto& b : possible)
+      if (!seen_branches.count(b)) missing.push_back(b);
+    per_guideline[g->id] = {{"episodes", cfg.seeds_per_guideline}, {"kept", g_kept}, {"expert_success", g_success},
+                            {"branches_possible", possible.size()}, {"branches_covered", possible.size() - missing.size()},
+                            {"branches_missing", missing}};
+  }
+  bar.finish();
+
+  const LeakageReport leak = check_leakage(trained_texts, hb.split("heldout"));
+  json tools = json::object();
+  for (const auto& kv : tools_used) tools[kv.first] = kv.second;
+  json missing_tools = json::array();
+  for (const auto& name : hb.catalog.names())
+    if (!tools_used.count(name)) missing_tools.push_back(name);
+  json branches = json::object();
+  for (const auto& kv : branch_counts) branches[kv.first] = kv.second;
+
+  DatasetReport rep;
+  rep.episodes = episodes;
+  rep.train_records = train.size();
+  rep.val_records = val.size();
+  rep.manifest = {{"format", "russ-trace-v1"},
+                  {"template", tmpl.version()},
+                  {"catalog_version", hb.catalog.version()},
+                  {"guidelines", json::array()},
+                  {"episodes", episodes},
+                  {"expert_success_rate", episodes ? static_cast<double>(expert_success) / static_cast<double>(episodes) : 0.0},
+                  {"records", {{"train", train.size()}, {"val", val.size()}}},
+                  {"tools", tools},
+                  {"tools_missing", missing_tools},
+                  {"branches", branches},
+                  {"per_guideline", per_guideline},
+                  {"teacher", cfg.teacher.enabled ? tstats.to_json() : json(nullptr)},
+                  {"leakage", leak.to_json()}};
+  for (const Guideline* g : guidelines) rep.manifest["guidelines"].push_back(g->id);
+
+  make_dirs(out_dir);
+  write_file_atomic(out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
+  write_file_atomic(out_dir + "/manifest.json", rep.manifest.dump(2) + "\n");
+  if (!leak.ok()) {
+    fail(Location{out_dir + "/manifest.json"}, "leakage check failed: " + std::to_string(leak.leaks.size()) + " training episode(s) quote held-out text, e.g. '" +
+                                                    leak.leaks[0].ngram + "' from " + leak.leaks[0].guideline,
+         "the dataset was not written; see the manifest's leakage section");
+  }
+  write_file_atomic(out_dir + "/train.jsonl", jsonl(train));
+  write_file_atomic(out_dir + "/val.jsonl", jsonl(val));
+  write_file_atomic(out_dir + "/stats.json", dataset_stats(out_dir).dump(2) + "\n");
+  return rep;
+}
+
+json dataset_stats(const std::string& dir) {
+  json out = json::object();
+  for (const char* part : {"train", "val"}) {
+    const std::string path = dir + "/" + part + ".jsonl";
+    if (!file_exists(path)) continue;
+    std::istringstream in(read_file(path));
+    std::string line;
+    size_t n = 0, lineno = 0, prompt_chars = 0, target_chars = 0, target_words = 0;
+    std::set<std::string> episodes;
+    std::map<std::string, size_t> tools, branches, sources, guidelines;
+    while (std::getline(in, line)) {
+      ++lineno;
+      if (text::trim(line).empty()) continue;
+      json rec;
+      try {
+        rec = json::parse(line);
+      } catch (const json::parse_error&) {
+        fail(Location{path, static_cast<int>(lineno)}, "not a JSON record");
+      }
+      const TraceExample ex = parse_record(rec, path + ":" + std::to_string(lineno));
+      ++n;
+      episodes.insert(ex.episode_id);
+      ++tools[ex.call.name];
+      for (const auto& b : text::split(ex.metadata.value("branch", "linear"), '+')) ++branches[b];
+      ++sources[ex.metadata.value("source", "?")];
+      ++guidelines[ex.metadata.value("guideline", "?")];
+      for (const auto& t : ex.prompt.history) prompt_chars += t.response.size() + t.observation.size();
+      prompt_chars += ex.prompt.guideline.size() + ex.prompt.query.size();
+      target_chars += ex.response.size();
+      target_words += text::words(ex.response).size();
+    }
+    auto obj = [](const std::map<std::string, size_t>& m) {
+      json j = json::object();
+      for (const auto& kv : m) j[kv.first] = kv.second;
+      return j;
+    };
+    out[part] = {{"examples", n},
+                 {"episodes", episodes.size()},
+                 {"mean_prompt_chars", n ? static_cast<double>(prompt_chars) / static_cast<double>(n) : 0.0},
+                 {"mean_target_chars", n ? static_cast<double>(target_chars) / static_cast<double>(n) : 0.0},
+                 {"target_words", target_words},
+                 {"tools", obj(tools)},
+                 {"branches", obj(branches)},
+                 {"sources", obj(sources)},
+                 {"guidelines", obj(guidelines)}};
+  }
+  if (out.empty()) fail(Location{dir}, "no train.jsonl or val.jsonl here", "is this a dataset directory made by `russ dataset build`?");
+  return out;
+}
+
+}  // namespace russ

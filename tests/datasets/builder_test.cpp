@@ -1,0 +1,97 @@
+// Tests of the trace dataset builder over the simulator: records parse back and match the expert, the
+// build is deterministic, held-out guidelines never enter, and a leaking handbook fails the build.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "common/files.h"
+#include "datasets/builder.h"
+#include "datasets/trace.h"
+#include "reward/protocol.h"
+
+using namespace russ;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+const Handbook& handbook() {
+  static const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
+  return hb;
+}
+DatasetConfig small() {
+  DatasetConfig c;
+  c.guidelines = {"kidney_right_flank", "bladder_suprapubic"};
+  c.seeds_per_guideline = 3;
+  c.val_fraction = 0.34;
+  return c;
+}
+std::string dir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / ("russ_builder_" + name);
+  fs::remove_all(d);
+  return d.string();
+}
+}  // namespace
+
+TEST(DatasetBuilder, WritesParseableRecordsWithManifestAndStats) {
+  const std::string out = dir("a");
+  const DatasetReport rep = build_dataset(handbook(), small(), out);
+  EXPECT_EQ(rep.episodes, 6u);
+  EXPECT_GT(rep.train_records, 0u);
+  EXPECT_GT(rep.val_records, 0u);
+  EXPECT_TRUE(rep.manifest["leakage"]["ok"].get<bool>());
+  EXPECT_EQ(rep.manifest["template"], "russ-compact-v1");
+  for (const char* f : {"train.jsonl", "val.jsonl", "config.json", "manifest.json", "stats.json"}) EXPECT_TRUE(file_exists(out + "/" + f)) << f;
+  const json stats = dataset_stats(out);
+  EXPECT_EQ(stats["train"]["examples"].get<size_t>(), rep.train_records);
+  EXPECT_EQ(stats["train"]["episodes"].get<size_t>(), 4u);  // 2 guidelines x 2 training seeds
+  // every record's target is a valid call for the catalog, and its metadata names a training guideline
+  std::istringstream in(read_file(out + "/train.jsonl"));
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    const TraceExample ex = parse_record(json::parse(line), "line " + std::to_string(++n));
+    EXPECT_TRUE(parse_response(ex.response, &handbook().catalog).valid()) << ex.response;
+    EXPECT_EQ(handbook().get(ex.metadata["guideline"]).split, "train");
+  }
+}
+
+TEST(DatasetBuilder, IsDeterministicForAConfig) {
+  const std::string a = dir("det_a"), b = dir("det_b");
+  DatasetConfig c = small();
+  c.guidelines = {"bladder_suprapubic"};
+  build_dataset(handbook(), c, a);
+  build_dataset(handbook(), c, b);
+  EXPECT_EQ(read_file(a + "/train.jsonl"), read_file(b + "/train.jsonl"));
+  EXPECT_EQ(read_file(a + "/manifest.json"), read_file(b + "/manifest.json"));
+}
+
+TEST(DatasetBuilder, RefusesHeldOutGuidelines) {
+  DatasetConfig c = small();
+  c.split = "all";
+  c.guidelines = {"appendix_rlq"};
+  EXPECT_THROW(build_dataset(handbook(), c, dir("held")), Error);
+}
+
+TEST(DatasetBuilder, ALeakingTrainingGuidelineFailsTheBuild) {
+  Handbook hb = handbook();
+  Guideline* g = nullptr;
+  for (auto& x : hb.guidelines)
+    if (x.id == "bladder_suprapubic") g = &x;
+  ASSERT_NE(g, nullptr);
+  const Guideline& held = hb.get("appendix_rlq");
+  g->steps.back().text = "Otherwise finish. " + held.steps[2].text;  // quote a held-out step into the prompt
+  DatasetConfig c = small();
+  c.guidelines = {"bladder_suprapubic"};
+  c.seeds_per_guideline = 1;
+  c.val_fraction = 0;
+  const std::string out = dir("leak");
+  try {
+    build_dataset(hb, c, out);
+    FAIL() << "the leak was not detected";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("leakage check failed"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("appendix_rlq"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(file_exists(out + "/train.jsonl"));
+  EXPECT_FALSE(json::parse(read_file(out + "/manifest.json"))["leakage"]["ok"].get<bool>());
+}
