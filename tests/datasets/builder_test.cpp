@@ -95,3 +95,45 @@ TEST(DatasetBuilder, ALeakingTrainingGuidelineFailsTheBuild) {
   EXPECT_FALSE(file_exists(out + "/train.jsonl"));
   EXPECT_FALSE(json::parse(read_file(out + "/manifest.json"))["leakage"]["ok"].get<bool>());
 }
+
+#include <httplib.h>
+
+#include <thread>
+
+TEST(DatasetBuilder, TeacherResponsesAreJudgedAndCountedOverHttp) {
+  // A teacher that always proposes finishing successfully: right only at the success-finish steps.
+  httplib::Server svr;
+  std::atomic<int> calls{0};
+  svr.Post("/v1/chat/completions", [&](const httplib::Request& req, httplib::Response& res) {
+    ++calls;
+    const json body = json::parse(req.body);
+    EXPECT_TRUE(body.contains("tools"));
+    const std::string text = render_response("The kidney is visualised, so the examination is complete.",
+                                             ToolCall{"finish", {{"status", "success"}, {"summary", "Right kidney visualised in a longitudinal flank sweep."}}});
+    res.set_content(json{{"choices", json::array({{{"message", {{"role", "assistant"}, {"content", text}}}}})}}.dump(), "application/json");
+  });
+  const int port = svr.bind_to_any_port("127.0.0.1");
+  std::thread th([&] { svr.listen_after_bind(); });
+  while (!svr.is_running()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+
+  DatasetConfig c = small();
+  c.guidelines = {"kidney_right_flank"};
+  c.seeds_per_guideline = 2;
+  c.val_fraction = 0;
+  c.teacher.enabled = true;
+  c.teacher.client.base_url = "http://127.0.0.1:" + std::to_string(port) + "/v1";
+  c.teacher.client.backoff_s = 0.01;
+  const std::string out = dir("teacher");
+  const DatasetReport rep = build_dataset(handbook(), c, out);
+  svr.stop();
+  th.join();
+
+  const json t = rep.manifest["teacher"];
+  EXPECT_EQ(t["requested"].get<int>(), calls.load());
+  EXPECT_EQ(t["requested"].get<size_t>(), rep.train_records);
+  EXPECT_EQ(t["request_failures"], 0);
+  EXPECT_GE(t["accepted"].get<int>() + t["repaired"].get<int>(), 1) << t.dump();
+  EXPECT_GE(t["rejected"].get<int>(), 5) << t.dump();
+  const json stats = dataset_stats(out);
+  EXPECT_EQ(stats["train"]["sources"]["teacher"].get<int>(), t["accepted"].get<int>() + t["repaired"].get<int>());
+}
