@@ -21,6 +21,7 @@ struct RowState {
 // Picks a token from scores z (already divided by T) restricted to `allowed` (all when null).
 int pick(const float* z, int V, const std::vector<char>* allowed, const GenerationOptions& opt, std::mt19937_64& rng,
          std::vector<int>& idx) {
+  if (opt.temperature <= 0.0 && !allowed) return static_cast<int>(std::max_element(z, z + V) - z);
   idx.clear();
   for (int i = 0; i < V; ++i)
     if (!allowed || (*allowed)[i]) idx.push_back(i);
@@ -127,7 +128,6 @@ std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>&
   std::mt19937_64 rng(opt.seed);
   std::vector<int> scratch;
   std::vector<char> allowed(V);
-  std::vector<float> z(V);
   const double T = opt.temperature > 0 ? opt.temperature : 1.0;
 
   auto token_fits = [&](const RowState& r, int t) {
@@ -139,20 +139,18 @@ std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>&
   };
 
   for (int step = 0; step < opt.max_new_tokens; ++step) {
-    const torch::Tensor lg = logits.to(torch::kCPU, torch::kFloat32).contiguous();
-    const float* base = lg.data_ptr<float>();
+    // Scores z = logits / T and their log-normaliser, vectorised over the batch; rows are then picked in C++.
+    const torch::Tensor zt = (logits.to(torch::kCPU, torch::kFloat32) / T).contiguous();
+    const torch::Tensor lse_t = torch::logsumexp(zt, -1).contiguous();
+    const float* base = zt.data_ptr<float>();
+    const float* lse_row = lse_t.data_ptr<float>();
     std::vector<int64_t> next(B, eos.empty() ? 0 : eos[0]);
     for (int b = 0; b < B; ++b) {
       RowState& r = rows[b];
       if (r.done) continue;
-      const float* row = base + static_cast<size_t>(b) * V;
-      float mx = -INFINITY;
-      for (int i = 0; i < V; ++i) mx = std::max(mx, z[i] = static_cast<float>(row[i] / T));
-      double lse = 0;
-      for (int i = 0; i < V; ++i) lse += std::exp(double(z[i]) - mx);
-      lse = mx + std::log(lse);
-
-      int t = pick(z.data(), V, nullptr, opt, rng, scratch);
+      const float* zrow = base + static_cast<size_t>(b) * V;
+      const double lse = lse_row[b];
+      int t = pick(zrow, V, nullptr, opt, rng, scratch);
       if (opt.constrained && !token_fits(r, t)) {  // sample first; mask the whole vocabulary only on rejection
         std::array<signed char, 256> first_ok;
         first_ok.fill(-1);
@@ -168,7 +166,7 @@ std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>&
           }
           allowed[i] = first_ok[c] && token_fits(r, i);
         }
-        t = pick(z.data(), V, &allowed, opt, rng, scratch);
+        t = pick(zrow, V, &allowed, opt, rng, scratch);
         if (t < 0) {
           r.done = true;
           out[b].finish_reason = "constraint";
@@ -177,7 +175,7 @@ std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>&
       }
       Generation& g = out[b];
       g.tokens.push_back(t);
-      g.logprobs.push_back(static_cast<float>(z[t] - lse));
+      g.logprobs.push_back(static_cast<float>(zrow[t] - lse));
       next[b] = t;
       if (opt.constrained && !is_eos[t]) grammar->feed(r.grammar, tok_->token_text(t));
       if (is_eos[t]) {

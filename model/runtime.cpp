@@ -7,6 +7,7 @@
 #include <string>
 
 #include <ATen/Parallel.h>
+#include <ATen/autocast_mode.h>
 
 namespace russ::model {
 
@@ -24,6 +25,19 @@ std::string configure_runtime(const RuntimeOptions& opt) {
   }
   at::set_num_threads(threads);
   return "threads=" + std::to_string(threads) + " malloc=" + (tune ? "tuned" : "default");
+}
+
+CpuAutocastBf16::CpuAutocastBf16(bool enabled)
+    : was_enabled_(at::autocast::is_cpu_enabled()),
+      previous_dtype_(static_cast<int>(at::autocast::get_autocast_cpu_dtype())) {
+  at::autocast::set_cpu_enabled(enabled);
+  if (enabled) at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+}
+
+CpuAutocastBf16::~CpuAutocastBf16() {
+  at::autocast::set_cpu_enabled(was_enabled_);
+  at::autocast::set_autocast_cpu_dtype(static_cast<at::ScalarType>(previous_dtype_));
+  at::autocast::clear_cache();
 }
 
 }  // namespace russ::model

@@ -15,4 +15,19 @@ struct RuntimeOptions {
 // Applies the options (idempotent) and returns a one-line description, e.g. "threads=1 malloc=tuned".
 std::string configure_runtime(const RuntimeOptions& opt = {});
 
+// While alive on this thread: CPU autocast to bf16 (linear and matmul run on oneDNN's avx512_bf16 GEMM, norms,
+// softmax and the loss stay fp32). The fastest LoRA training setting measured here (docs/performance.md); weights,
+// LoRA parameters and gradients stay fp32. Restores the previous autocast state on destruction.
+class CpuAutocastBf16 {
+ public:
+  explicit CpuAutocastBf16(bool enabled = true);
+  ~CpuAutocastBf16();
+  CpuAutocastBf16(const CpuAutocastBf16&) = delete;
+  CpuAutocastBf16& operator=(const CpuAutocastBf16&) = delete;
+
+ private:
+  bool was_enabled_;
+  int previous_dtype_;
+};
+
 }  // namespace russ::model

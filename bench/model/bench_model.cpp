@@ -13,8 +13,6 @@
 #include <cstring>
 #include <string>
 
-#include <ATen/autocast_mode.h>
-
 #include "model/generate.h"
 #include "model/runtime.h"
 #include "model/transformer.h"
@@ -60,17 +58,13 @@ double bench_train(int steps, bool autocast_bf16) {
   const int64_t B = 8, L = 256, V = m->config().vocab_size;
   const torch::Tensor ids = torch::randint(0, V, {B, L + 1}, torch::kInt64);
   const torch::Tensor x = ids.narrow(1, 0, L), y = ids.narrow(1, 1, L);
-  if (autocast_bf16) {  // linear/matmul in bf16 (oneDNN, avx512_bf16), norms/softmax/loss in fp32
-    at::autocast::set_cpu_enabled(true);
-    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
-  }
+  CpuAutocastBf16 autocast(autocast_bf16);  // linear/matmul in bf16 (oneDNN, avx512_bf16), norms/softmax/loss fp32
   auto step = [&] {
     opt.zero_grad();
     const torch::Tensor logits = m->forward(x);
     const torch::Tensor loss = torch::nn::functional::cross_entropy(logits.reshape({-1, V}), y.reshape({-1}));
     loss.backward();
     opt.step();
-    if (autocast_bf16) at::autocast::clear_cache();
   };
   for (int i = 0; i < 2; ++i) step();  // warm-up
   const auto t0 = Clock::now();

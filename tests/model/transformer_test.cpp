@@ -6,6 +6,9 @@
 
 #include "common/error.h"
 #include "model/checkpoint.h"
+#include "model/runtime.h"
+
+#include <ATen/autocast_mode.h>
 #include "model/transformer.h"
 #include "tests/model/test_util.h"
 
@@ -206,4 +209,25 @@ TEST(Transformer, Bf16ModelRunsAndStaysCloseToFp32) {
   const torch::Tensor a = m->forward(ids), b = h->forward(ids).to(torch::kFloat32);
   EXPECT_EQ(h->forward(ids).scalar_type(), torch::kBFloat16);
   EXPECT_LE(max_abs(a, b), 0.1);
+}
+
+TEST(Lora, Bf16AutocastGradientsFollowTheFp32Ones) {
+  CausalLM m = random_model(tiny_config("qwen3"), 6, 0.05);
+  m->add_lora({8, 16.0});
+  randomize_lora(m, 3);
+  const torch::Tensor ids = torch::randint(0, 128, {2, 16}, torch::kInt64);
+  auto grads = [&](bool bf16) {
+    for (auto& p : m->lora_parameters()) p.mutable_grad() = torch::Tensor();
+    CpuAutocastBf16 autocast(bf16);
+    const torch::Tensor logits = m->forward(ids);
+    if (bf16) EXPECT_EQ(logits.scalar_type(), torch::kBFloat16);
+    torch::nn::functional::cross_entropy(logits.reshape({-1, 128}).to(torch::kFloat32), ids.reshape({-1})).backward();
+    std::vector<torch::Tensor> g;
+    for (auto& p : m->lora_parameters()) g.push_back(p.grad().flatten());
+    return torch::cat(g);
+  };
+  const torch::Tensor g32 = grads(false), g16 = grads(true);
+  EXPECT_FALSE(at::autocast::is_cpu_enabled()) << "the guard must restore the autocast state";
+  const double cosine = (g32 * g16).sum().item<double>() / (g32.norm() * g16.norm()).item<double>();
+  EXPECT_GT(cosine, 0.99);
 }
