@@ -11,6 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libcli11-dev libcpp-httplib-dev libssl-dev zlib1g-dev libbrotli-dev libspdlog-dev libfmt-dev libyaml-cpp-dev
   espeak-ng
+  python3-torch python3-numpy  # only to regenerate tests/data/model/ parity fixtures (make_parity_fixture.py)
 )
 
 missing=()
