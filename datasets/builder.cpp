@@ -42,12 +42,14 @@ void read_config(ConfigReader& r, DatasetConfig& c) {
   r.optional("first_seed", first);
   c.first_seed = static_cast<uint64_t>(first);
   r.optional("val_fraction", c.val_fraction);
+  r.optional("coverage_top_up_seeds", c.coverage_top_up_seeds);
   r.optional("only_successful", c.only_successful);
   r.optional("allow_heldout", c.allow_heldout);
   r.section("chat_template", c.chat_template);
   r.section("teacher", c.teacher);
   if (c.seeds_per_guideline < 1) r.error("seeds_per_guideline", "seeds_per_guideline must be >= 1");
   if (first < 0) r.error("first_seed", "first_seed must be >= 0");
+  if (c.coverage_top_up_seeds < 0) r.error("coverage_top_up_seeds", "coverage_top_up_seeds must be >= 0");
   if (c.val_fraction < 0 || c.val_fraction >= 1) r.error("val_fraction", "val_fraction must be in [0, 1)");
   if (c.split != "train" && !c.allow_heldout)
     r.error("split", "split '" + c.split + "' includes held-out guidelines", "held-out guidelines never enter training data; set allow_heldout only for evaluation trace sets");
@@ -61,6 +63,7 @@ json to_json(const DatasetConfig& c) {
           {"seeds_per_guideline", c.seeds_per_guideline},
           {"first_seed", c.first_seed},
           {"val_fraction", c.val_fraction},
+          {"coverage_top_up_seeds", c.coverage_top_up_seeds},
           {"only_successful", c.only_successful},
           {"allow_heldout", c.allow_heldout},
           {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
@@ -160,18 +163,23 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
   for (const Guideline* g : guidelines) {
     std::set<std::string> seen_branches;
     size_t g_success = 0, g_kept = 0;
-    for (int i = 0; i < cfg.seeds_per_guideline; ++i) {
+    const auto possible = possible_branches(*g);
+    size_t g_topup = 0;
+    for (int i = 0; i < cfg.seeds_per_guideline + cfg.coverage_top_up_seeds; ++i) {
+      const bool top_up = i >= cfg.seeds_per_guideline;
+      if (top_up && std::all_of(possible.begin(), possible.end(), [&](const std::string& b) { return seen_branches.count(b) > 0; })) break;
       const uint64_t seed = cfg.first_seed + static_cast<uint64_t>(i);
       const std::string query = g->queries[seed % g->queries.size()];
       rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
       const rt::ScanOutcome out = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, query);
-      bar.update(++done, g->id);
-      ++episodes;
+      if (!top_up) bar.update(++done, g->id);
       const bool success = out.success.success;
-      expert_success += success;
-      g_success += success;
+      if (!top_up) {
+        ++episodes;
+        expert_success += success;
+        g_success += success;
+      }
       if (cfg.only_successful && !success) continue;
-      ++g_kept;
 
       TraceEpisode ep;
       ep.id = g->id + "/s" + std::to_string(seed);
@@ -194,14 +202,29 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
         t.guideline_step = d.step >= 0 ? g->steps[static_cast<size_t>(d.step)].id : "";
         t.branch = d.step >= 0 ? branch_label(*g, d) : "linear";
         t.source = "expert";
-        for (const auto& b : text::split(t.branch, '+'))
-          if (b != "linear") seen_branches.insert(b), ++branch_counts[b];
-        ++tools_used[t.call.name];
         ep.turns.push_back(t);
         if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes"))
           for (const auto& [k, v] : rec.result["observes"].items()) vars[k] = v;
         d = wf.advance(vars);
       }
+      // coverage top-up: beyond the base seeds, keep only episodes that take a branch not seen yet
+      std::set<std::string> ep_branches;
+      for (const auto& t : ep.turns)
+        for (const auto& b : text::split(t.branch, '+'))
+          if (b != "linear") ep_branches.insert(b);
+      if (top_up) {
+        bool adds = false;
+        for (const auto& b : ep_branches) adds = adds || (possible.count(b) && !seen_branches.count(b));
+        if (!adds) continue;
+        ++g_topup;
+      }
+      ++g_kept;
+      for (const auto& t : ep.turns) {
+        ++tools_used[t.call.name];
+        for (const auto& b : text::split(t.branch, '+'))
+          if (b != "linear") ++branch_counts[b];
+      }
+      seen_branches.insert(ep_branches.begin(), ep_branches.end());
       if (teacher) {
         std::vector<json> requests;
         for (size_t k = 0; k < ep.turns.size(); ++k) requests.push_back(teacher_tmpl.openai_messages(ep.prompt_before(k)));
@@ -221,17 +244,16 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
         }
       }
       auto records = episode_records(ep, tmpl);
-      const bool is_val = i >= cfg.seeds_per_guideline - n_val;
+      const bool is_val = !top_up && i >= cfg.seeds_per_guideline - n_val;
       if (!is_val && !ep.turns.empty())
         trained_texts.emplace_back(ep.id, tmpl.render_prompt(ep.prompt_before(ep.turns.size() - 1)) + tmpl.render_target(ep.turns.back().response));
       auto& dst = is_val ? val : train;
       for (auto& r : records) dst.push_back(std::move(r));
     }
-    const auto possible = possible_branches(*g);
     json missing = json::array();
     for (const auto& b : possible)
       if (!seen_branches.count(b)) missing.push_back(b);
-    per_guideline[g->id] = {{"episodes", cfg.seeds_per_guideline}, {"kept", g_kept}, {"expert_success", g_success},
+    per_guideline[g->id] = {{"episodes", cfg.seeds_per_guideline}, {"kept", g_kept}, {"expert_success", g_success}, {"top_up_episodes", g_topup},
                             {"branches_possible", possible.size()}, {"branches_covered", possible.size() - missing.size()},
                             {"branches_missing", missing}};
   }

@@ -30,6 +30,8 @@ struct DatasetConfig {
   int seeds_per_guideline = 40;
   uint64_t first_seed = 1000;       // seeds first_seed .. first_seed + seeds_per_guideline - 1
   double val_fraction = 0.1;        // share of seeds (per guideline) kept for validation
+  int coverage_top_up_seeds = 100;  // further seeds scanned per guideline, keeping only episodes that take a
+                                    // branch the dataset lacks, until every branch is covered (training split)
   bool only_successful = false;     // drop episodes the expert failed (their steps are still correct references)
   bool allow_heldout = false;       // build an evaluation trace set on held-out guidelines (never for training)
   ChatTemplateConfig chat_template;

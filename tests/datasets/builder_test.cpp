@@ -23,6 +23,7 @@ DatasetConfig small() {
   c.guidelines = {"kidney_right_flank", "bladder_suprapubic"};
   c.seeds_per_guideline = 3;
   c.val_fraction = 0.34;
+  c.coverage_top_up_seeds = 0;
   return c;
 }
 std::string dir(const std::string& name) {
@@ -63,6 +64,23 @@ TEST(DatasetBuilder, IsDeterministicForAConfig) {
   build_dataset(handbook(), c, b);
   EXPECT_EQ(read_file(a + "/train.jsonl"), read_file(b + "/train.jsonl"));
   EXPECT_EQ(read_file(a + "/manifest.json"), read_file(b + "/manifest.json"));
+}
+
+TEST(DatasetBuilder, CoverageTopUpAddsOnlyEpisodesWithNewBranches) {
+  DatasetConfig c = small();
+  c.guidelines = {"kidney_right_flank"};
+  c.seeds_per_guideline = 2;
+  c.val_fraction = 0;
+  c.coverage_top_up_seeds = 10;
+  const DatasetReport rep = build_dataset(handbook(), c, dir("topup"));
+  const json g = rep.manifest["per_guideline"]["kidney_right_flank"];
+  EXPECT_EQ(rep.episodes, 2u) << "top-up episodes are not counted as base episodes";
+  EXPECT_EQ(g["kept"].get<int>(), 2 + g["top_up_episodes"].get<int>());
+  EXPECT_GT(g["top_up_episodes"].get<int>(), 0) << "two seeds cannot cover every branch";
+  DatasetConfig base = c;
+  base.coverage_top_up_seeds = 0;
+  const json g0 = build_dataset(handbook(), base, dir("topup0")).manifest["per_guideline"]["kidney_right_flank"];
+  EXPECT_GT(g["branches_covered"].get<int>(), g0["branches_covered"].get<int>());
 }
 
 TEST(DatasetBuilder, RefusesHeldOutGuidelines) {
