@@ -182,7 +182,47 @@ RMSNormImpl::RMSNormImpl(int64_t dim, double eps_, const torch::TensorOptions& o
   weight = register_parameter("weight", torch::ones({dim}, opts));
 }
 
+namespace {
+
+// Inference fast path: one pass per row instead of five tensor ops (pow, mean, add, rsqrt, two muls), which
+// dominate small decode steps. CPU fp32/bf16 tensors whose last dimension is contiguous, any leading strides (q/k
+// come as strided views of the fused qkv output); HF's rounding order (normalise in fp32, cast, then multiply by
+// the weight in the input dtype) and double accumulation, so it matches the op chain to ~1e-7.
+template <class T>
+void rms_norm_rows_impl(const torch::Tensor& x, const torch::Tensor& w, double eps, torch::Tensor& out) {
+  const int64_t D = x.size(-1), dims = x.dim();
+  const T* wp = w.data_ptr<T>();
+  const T* xp = x.data_ptr<T>();
+  T* op = out.data_ptr<T>();
+  const int64_t s0 = dims >= 4 ? x.stride(dims - 4) : 0, s1 = dims >= 3 ? x.stride(dims - 3) : 0,
+                s2 = dims >= 2 ? x.stride(dims - 2) : 0;
+  const int64_t n0 = dims >= 4 ? x.size(dims - 4) : 1, n1 = dims >= 3 ? x.size(dims - 3) : 1,
+                n2 = dims >= 2 ? x.size(dims - 2) : 1;
+  for (int64_t a = 0; a < n0; ++a)
+    for (int64_t b = 0; b < n1; ++b)
+      for (int64_t c = 0; c < n2; ++c) {
+        const T* row = xp + a * s0 + b * s1 + c * s2;
+        double ss = 0;
+        for (int64_t i = 0; i < D; ++i) ss += double(float(row[i])) * float(row[i]);
+        const float r = static_cast<float>(1.0 / std::sqrt(ss / D + eps));
+        for (int64_t i = 0; i < D; ++i) *op++ = static_cast<T>(float(static_cast<T>(float(row[i]) * r)) * float(wp[i]));
+      }
+}
+
+torch::Tensor rms_norm_rows(const torch::Tensor& x, const torch::Tensor& w, double eps) {
+  torch::Tensor out = torch::empty(x.sizes(), x.options().memory_format(torch::MemoryFormat::Contiguous));
+  if (x.scalar_type() == torch::kFloat32) rms_norm_rows_impl<float>(x, w, eps, out);
+  else rms_norm_rows_impl<c10::BFloat16>(x, w, eps, out);
+  return out;
+}
+
+}  // namespace
+
 torch::Tensor RMSNormImpl::forward(const torch::Tensor& x) {
+  if (!torch::GradMode::is_enabled() && x.device().is_cpu() && x.dim() <= 4 && x.stride(-1) == 1 &&
+      (x.scalar_type() == torch::kFloat32 || x.scalar_type() == torch::kBFloat16) &&
+      weight.scalar_type() == x.scalar_type() && weight.is_contiguous())
+    return rms_norm_rows(x, weight, eps);
   // HF: variance in fp32, normalise, cast back to the input dtype, then scale by the weight.
   if (x.scalar_type() == torch::kFloat32) return x * x.pow(2).mean(-1, true).add_(eps).rsqrt_() * weight;
   const torch::Tensor xf = x.to(torch::kFloat32);
