@@ -176,14 +176,16 @@ ConfidenceMap confidence_map(const std::vector<float>& image, int N, int S, cons
 
 ContactMetrics contact_metrics(const ConfidenceMap& m, double fov_rad, double depth_m) {
   ContactMetrics r;
-  const int N = m.lines, near = std::max(1, std::min(m.samples, int(std::round(0.04 / depth_m * m.samples))));
+  // Window 1–5 cm below the face: below the ring-down of an uncoupled element, above most deep shadows.
+  const int N = m.lines, k0 = std::min(m.samples - 1, int(std::round(0.01 / depth_m * m.samples)));
+  const int k1 = std::max(k0 + 1, std::min(m.samples, int(std::round(0.05 / depth_m * m.samples))));
   double sum = 0, wsum = 0, asum = 0;
   int coupled = 0;
   r.line_near_field.resize(N);
   for (int i = 0; i < N; ++i) {
     double nf = 0;
-    for (int k = 0; k < near; ++k) nf += m.at(i, k);
-    nf /= near;
+    for (int k = k0; k < k1; ++k) nf += m.at(i, k);
+    nf /= (k1 - k0);
     r.line_near_field[i] = nf;
     if (nf > 0.5) ++coupled;
     sum += nf;

@@ -32,10 +32,10 @@ struct ConfidenceMap {
 ConfidenceMap confidence_map(const std::vector<float>& image, int lines, int samples, const ConfidenceParams& p = {});
 
 struct ContactMetrics {
-  double mean_confidence = 0;      // mean over scanlines of the near-field (first 4 cm) confidence
+  double mean_confidence = 0;      // mean over scanlines of the near-field (1–5 cm below the face) confidence
   double coupled_fraction = 0;     // scanlines whose near-field confidence exceeds 0.5
   double barycentre_rad = 0;       // near-field-confidence-weighted scanline angle (Chatelain et al. 2017)
-  std::vector<double> line_near_field;  // per scanline mean confidence in the first 4 cm
+  std::vector<double> line_near_field;  // per scanline mean confidence 1–5 cm below the face
 };
 ContactMetrics contact_metrics(const ConfidenceMap& m, double fov_rad, double depth_m);
 

@@ -95,7 +95,7 @@ BodyFrame register_body(const PointCloud& cloud, const std::string& position, do
   const Vec3 u(u2.x(), u2.y(), 0), w(-u2.y(), u2.x(), 0);
   std::vector<double> ts, ls, zs;
   for (const Vec3& p : body) ts.push_back((p.head<2>() - c).dot(u2));
-  const double t0 = percentile(ts, 0.005), t1 = percentile(ts, 0.995);
+  const double t0 = percentile(ts, 0.001), t1 = percentile(ts, 0.999);
   for (size_t i = 0; i < body.size(); ++i) {
     if (ts[i] < t0 + 0.2 * (t1 - t0) || ts[i] > t1 - 0.2 * (t1 - t0)) continue;
     ls.push_back((body[i].head<2>() - c).dot(w.head<2>()));
@@ -237,7 +237,7 @@ namespace {
 // Organ-specific offsets from the landmark line (as RUSSAgent's planner applies per organ): lateral mm
 // toward the patient's left (+) / right (-) for organs that lie beside a midline landmark path.
 double organ_lateral_offset_mm(const std::string& organ) {
-  if (organ == "ivc") return -20;
+  if (organ == "ivc") return -26;  // the beams converge toward the body axis: aim wide of the 2.2 cm offset
   if (organ == "aorta") return 10;
   return 0;
 }
@@ -297,7 +297,7 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
     nodes.push_back({s.y + t * (e.y - s.y), s.phi + t * dphi});
   }
   Plan p = project_nodes(cloud, body, nodes, req.orientation);
-  // A landmark that had to be moved: angle the probe (≤ 25°) back toward where it lies.
+  // A landmark that had to be moved: angle the probe 18° back toward where it lies.
   for (int end = 0; end < 2 && p.ok; ++end) {
     const double orig = aim[end];
     if (std::isnan(orig)) continue;
@@ -308,7 +308,7 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
       Vec3 t = toward - w.normal * w.normal.dot(toward);
       if (t.norm() < 1e-6) continue;
       t.normalize();
-      const double tau = 25.0 * kPi / 180;
+      const double tau = 18.0 * kPi / 180;
       const Vec3 z = (-w.normal * std::cos(tau) + t * std::sin(tau)).normalized();
       Vec3 x = w.pose.R.col(0) - z * z.dot(w.pose.R.col(0));
       x.normalize();

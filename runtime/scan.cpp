@@ -4,6 +4,7 @@
 #include <cstdio>
 
 #include "common/files.h"
+#include "runtime/confidence_map.h"
 #include "runtime/sim_backend.h"
 #include "sim/image_io.h"
 
@@ -50,6 +51,11 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
       char name[64];
       std::snprintf(name, sizeof name, "/sweep_%03zu.png", i);
       sim::write_png(out_dir + name, sim::scan_convert(sweep[i].data, sim.probe_spec()));
+    }
+    if (!sweep.empty()) {  // the confidence map adjust_contact would compute for the middle frame
+      const UltrasoundFrame& mid = sweep[sweep.size() / 2];
+      sim::write_png(out_dir + "/confidence_mid.png",
+                     sim::scan_convert(confidence_map(mid.data, mid.lines, mid.samples).value, sim.probe_spec()));
     }
   }
   return out;

@@ -37,7 +37,10 @@ SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const Tool
     const double frac = s.area_mm2 > 0 ? s.visible_mm2 / s.area_mm2 : 0;
     r.best_section_mm2 = std::max(r.best_section_mm2, s.area_mm2);
     if (s.visible_mm2 > r.best_visible_mm2) r.best_visible_mm2 = s.visible_mm2, r.best_fraction = frac;
-    if (s.visible_mm2 >= min_area && (sim::organ_is_bone(target) || frac >= 0.6)) r.visualized = true;
+    // Large organs seen through an intercostal window: a big unshadowed section counts even if ribs hide
+    // more than 40 % of the plane's cross-section.
+    if (s.visible_mm2 >= min_area && (sim::organ_is_bone(target) || frac >= 0.6 || s.visible_mm2 >= 3 * min_area))
+      r.visualized = true;
   }
   r.finished = ep.end == EpisodeEnd::Finished;
   r.required_done = true;

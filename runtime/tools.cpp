@@ -84,7 +84,7 @@ ToolResult ToolBox::run(const ToolCall& call) {
 }
 
 std::optional<Pose> ToolBox::named_pose(const std::string& name) const {
-  if (name == "rgbd_overview") return look_down(Vec3(0.08, 0.0, 0.75));
+  if (name == "rgbd_overview") return look_down(Vec3(0.05, 0.0, 0.95));
   if (name == "home") return look_down(Vec3(0.08, 0.45, 0.6));
   if (name == "approach") {
     if (state_.trajectory.waypoints.empty()) return std::nullopt;
@@ -250,8 +250,10 @@ ToolResult ToolBox::adjust_contact(const json& a) {
   std::string what;
   if (contact != "good") {
     // Tilt toward the confident side (Chatelain et al. 2017: rotate by the confidence barycentre angle).
-    const double dtilt = std::clamp(1.0 * bary, -0.2, 0.2);
-    if (std::abs(dtilt) > 1.0 * kPi / 180 && std::abs(state_.tilt_rad + dtilt) < 25 * kPi / 180) {
+    // Capped at 22° in total so that, with an aimed probe (≤ 18°), the tilt from the skin normal stays under
+    // the supervisor's 30°.
+    const double dtilt = std::clamp(1.5 * bary, -22 * kPi / 180 - state_.tilt_rad, 22 * kPi / 180 - state_.tilt_rad);
+    if (std::abs(dtilt) > 1.0 * kPi / 180 && std::abs(state_.tilt_rad + dtilt) <= 22 * kPi / 180 + 1e-9) {
       state_.tilt_rad += dtilt;
       adjusted = true;
       what += "tilted the probe " + num(std::abs(dtilt) * 180 / kPi) + "° toward the " + (dtilt > 0 ? "+x" : "-x") + " side";

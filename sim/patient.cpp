@@ -117,9 +117,12 @@ Patient Patient::generate(uint64_t seed) {
   T.b = 0.095 + 0.045 * h + rng.normal(0, 0.004);
   T.y0 = -0.07 * s;
   T.y1 = 0.60 * s;
-  // Contact: stiffer tissue indents less; a third of patients need more than a nominal 8 N for full contact.
-  tr.stiffness_n_per_mm = rng.uniform() < 0.3 ? rng.uniform(2.2, 3.2) : rng.uniform(0.9, 1.5);
-  tr.conformity_mm = 3.0 + 3.0 * h + rng.uniform(0, 1.0);
+  // Contact: indentation = force / stiffness; the skin closes gaps up to `conformity`. About 22 % of
+  // patients couple poorly (firm tissue, little conformity): at a nominal 5–10 N the outer scanlines of the
+  // convex face lift off, and only more force brings them back.
+  const bool firm = rng.uniform() < 0.22;
+  tr.stiffness_n_per_mm = firm ? rng.uniform(2.6, 3.4) : rng.uniform(0.9, 1.5);
+  tr.conformity_mm = firm ? rng.uniform(1.0, 2.0) : 5.0 + 2.5 * h + rng.uniform(0, 1.0);
   tr.resp_free_m = rng.clamped_normal(0.018, 0.003, 0.012, 0.025);
   tr.resp_deep_m = rng.clamped_normal(0.048, 0.006, 0.038, 0.06);
   tr.resp_period_s = rng.uniform(3.3, 5.0);
@@ -262,8 +265,9 @@ Patient Patient::generate(uint64_t seed) {
   const double z_ao = z_body + 0.017 + 0.013;
   tube({Vec3(0.012, lvl("T11"), z_ao), Vec3(0.012, lvl("L4") + 0.01, z_ao)}, 0.0105, Tissue::Blood, Organ::Aorta, 20,
        0.1);
-  tube({Vec3(-0.022, lvl("L5"), z_ivc - 0.004), Vec3(-0.022, lvl("T10"), z_ivc)}, 0.012, Tissue::Blood, Organ::Ivc, 20,
-       0.3, 0.008);
+  // IVC: an oval wider (2.4 cm) than deep (1.6 cm); the first radius runs along body z for a vertical tube.
+  tube({Vec3(-0.022, lvl("L5"), z_ivc - 0.004), Vec3(-0.022, lvl("T10"), z_ivc)}, 0.008, Tissue::Blood, Organ::Ivc, 20,
+       0.3, 0.012);
   {
     const Vec3 bif(0.008, lvl("L4") + 0.005, z_ao);
     for (double sx : {-1.0, 1.0})
@@ -300,7 +304,7 @@ Patient Patient::generate(uint64_t seed) {
   {
     const Vec3 c(0.015, lvl("L1") + 0.005, z_ao + 0.036);
     const Mat3 A = axis_angle(Vec3::UnitZ(), 0.25);
-    add(Ellipsoid::make(c, Vec3(0.065, 0.013, 0.011), A), Tissue::Pancreas, Organ::Pancreas, 15, 0.5);
+    add(Ellipsoid::make(c, Vec3(0.065, 0.016, 0.011), A), Tissue::Pancreas, Organ::Pancreas, 15, 0.35);
     const Vec3 ax = A.col(0);
     tube({c - ax * 0.05 + Vec3(0, 0, -0.014), c + ax * 0.06 + Vec3(0, 0, -0.014)}, 0.004, Tissue::Blood,
          Organ::SplenicVein, 19, 0.5);

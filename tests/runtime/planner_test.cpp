@@ -66,6 +66,12 @@ TEST(Refinement, RecoversTheTrueOffsetAndRecentres) {
                                                  {"end", "umbilicus"}, {"probe_orientation", "transverse"}})).status, "ok");
     const nlohmann::json sweep = {{"target", "trajectory"}, {"purpose", "scan"}, {"speed_mm_s", 15}, {"force_n", 10}};
     ASSERT_EQ(tools.run(call("execute_robot", sweep)).status, "ok");
+    // Contact first, as every guideline does (a probe seated askew in its holder also turns the image).
+    for (int k = 0; k < 3; ++k) {
+      const ToolResult c = tools.run(call("adjust_contact", {{"min_confidence", 0.6}, {"force_step_n", 1}, {"max_force_n", 14}}));
+      if (!c.observes.at("contact_adjusted").get<bool>()) break;
+      tools.run(call("execute_robot", sweep));
+    }
     // Ground-truth lateral offset of the aorta, over the frames that show most of it.
     double best = 0, lat = 0, w = 0;
     for (const auto& f : tools.state().last_sweep) best = std::max(best, sim.truth(f.id).visible_mm2);

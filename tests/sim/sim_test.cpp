@@ -78,12 +78,12 @@ TEST(Patient, SameSeedSamePatientDifferentSeedDifferentPatient) {
 TEST(Ultrasound, FramesAreDeterministicAndReadAsTissue) {
   World w1(5, Position::Supine, Organ::Liver), w2(5, Position::Supine, Organ::Liver);
   const double y = w1.patient().landmark("umbilicus").y() + 0.03;
-  const SimFrame a = render_frame(w1, probe_at(w1, y, kPi, false), 8.0), b = render_frame(w2, probe_at(w2, y, kPi, false), 8.0);
+  const SimFrame a = render_frame(w1, probe_at(w1, y, kPi, false), 20.0), b = render_frame(w2, probe_at(w2, y, kPi, false), 20.0);
   ASSERT_EQ(a.bmode.size(), size_t(128 * 256));
   EXPECT_EQ(a.bmode, b.bmode);
   int coupled = 0;
   for (auto c : a.line_contact) coupled += c;
-  EXPECT_GT(coupled, 80);
+  EXPECT_GT(coupled, 100);  // 20 N couples most of the face even on a firm patient
   EXPECT_GT(mean_line(a, 64, 40, 120), 0.25);  // tissue, not black
 }
 

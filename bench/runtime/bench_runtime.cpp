@@ -1,0 +1,58 @@
+// bench_runtime — time per random-walk confidence map on a simulated 128 × 256 frame (4- and 8-neighbour),
+// and per expert episode (all guidelines, a few seeds, no logs or images). Usage: bench_runtime [seeds].
+// Prints JSON.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+
+#include "guidelines/handbook.h"
+#include "runtime/confidence_map.h"
+#include "runtime/scan.h"
+#include "sim/ultrasound.h"
+
+using namespace russ;
+
+namespace {
+double ms_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int seeds = argc > 1 ? std::atoi(argv[1]) : 2;
+  sim::World w(1, sim::Position::Supine, sim::Organ::Liver);
+  const sim::Torso& T = w.patient().torso();
+  const sim::Rigid B = w.body_pose();
+  sim::Rigid p;
+  const double y = 0.2, phi = 3.14159;
+  const sim::Vec3 n = B.rotate(T.normal(y, phi));
+  p.R.col(2) = -n;
+  p.R.col(0) = (-n).cross(B.rotate(sim::Vec3::UnitY())).normalized();
+  p.R.col(1) = p.R.col(2).cross(p.R.col(0));
+  p.t = B.apply(T.surface(y, phi));
+  const sim::SimFrame f = sim::render_frame(w, p, 8.0);
+  double cm_ms[2] = {0, 0};
+  for (int v = 0; v < 2; ++v) {
+    rt::ConfidenceParams prm;
+    prm.neighbours = v == 0 ? 4 : 8;
+    rt::confidence_map(f.bmode, 128, 256, prm);  // symbolic analysis once per grid size
+    const int reps = 10;
+    auto t0 = std::chrono::steady_clock::now();
+    for (int r = 0; r < reps; ++r) rt::confidence_map(f.bmode, 128, 256, prm);
+    cm_ms[v] = ms_since(t0) / reps;
+  }
+  const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
+  int episodes = 0, steps = 0;
+  auto t0 = std::chrono::steady_clock::now();
+  for (const Guideline& g : hb.guidelines)
+    for (int s = 0; s < seeds; ++s) {
+      const rt::ScanOutcome o = rt::run_sim_scan(hb, g, uint64_t(s));
+      ++episodes;
+      steps += int(o.episode.history.steps.size());
+    }
+  const double ep_ms = ms_since(t0) / episodes;
+  std::printf("{\"bench\": \"runtime\", \"ms_per_confidence_map_128x256_4nb\": %.2f, \"ms_per_confidence_map_128x256_8nb\": %.2f, "
+              "\"episodes\": %d, \"mean_steps\": %.1f, \"ms_per_expert_episode\": %.1f}\n",
+              cm_ms[0], cm_ms[1], episodes, double(steps) / episodes, ep_ms);
+  return 0;
+}
