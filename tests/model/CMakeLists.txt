@@ -10,4 +10,6 @@ russ_add_test(model SOURCES
   checkpoint_test.cpp
   generation_test.cpp
   tool_constraint_test.cpp
+  cli_test.cpp
   LIBS russ_model)
+add_dependencies(test_model russ)  # cli_test runs the binary
