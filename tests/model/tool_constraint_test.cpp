@@ -95,3 +95,18 @@ TEST(ToolGrammar, IntegerAndBooleanAndNestedObjectSchemas) {
   EXPECT_FALSE(g.accepts(wrap(R"({"name": "t", "arguments": {"n": 1, "o": {"k": "abcd"}}})")));
   EXPECT_FALSE(g.accepts(wrap(R"({"name": "t", "arguments": {"n": 1, "b": 1}})")));
 }
+
+TEST(ToolGrammar, FreeStringsAndThinkTextStayValidUtf8) {
+  const ToolCallGrammar g(handbook_tools());
+  auto call = [](const std::string& message) {
+    return "<think>ok</think><tool>{\"name\": \"voice_guidance\", \"arguments\": {\"instruction\": \"hold_still\", "
+           "\"message\": \"" + message + "\"}}</tool>";
+  };
+  EXPECT_TRUE(g.accepts(call("gr\xC3\xBC\xC3\x9F dich \xF0\x9F\x98\x80")));
+  EXPECT_FALSE(g.accepts(call("\xED\xA0\x80")));      // UTF-16 surrogate
+  EXPECT_FALSE(g.accepts(call("\xE0\x80\xAF")));      // overlong
+  EXPECT_FALSE(g.accepts(call("\xC3")));                // truncated sequence before the quote
+  EXPECT_FALSE(g.accepts(call("a\\u0041")));           // \u escapes are not offered
+  EXPECT_FALSE(g.accepts(call("bad\x01")));             // control character
+  EXPECT_FALSE(g.accepts("<think>\xF5</think><tool>{\"name\": \"finish\", \"arguments\": {\"status\": \"success\"}}</tool>"));
+}
