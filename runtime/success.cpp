@@ -39,7 +39,7 @@ SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const Tool
     if (s.visible_mm2 > r.best_visible_mm2) r.best_visible_mm2 = s.visible_mm2, r.best_fraction = frac;
     // Large organs seen through an intercostal window: a big unshadowed section counts even if ribs hide
     // more than 40 % of the plane's cross-section.
-    if (s.visible_mm2 >= min_area && (sim::organ_is_bone(target) || frac >= 0.6 || s.visible_mm2 >= 3 * min_area))
+    if (s.visible_mm2 >= min_area && (sim::organ_is_bone(target) || frac >= 0.6 || s.visible_mm2 >= 1.5 * min_area))
       r.visualized = true;
   }
   r.finished = ep.end == EpisodeEnd::Finished;

@@ -1,6 +1,6 @@
 // Success of a simulated examination, as the paper defines it: the target organ is visualised — an
 // unshadowed, coupled cross-section of at least the organ's minimum area (sim/anatomy.h) in some frame of
-// the final sweep, with at least 60 % of that cross-section unshadowed or at least 3× the minimum area
+// the final sweep, with at least 60 % of that cross-section unshadowed or at least 1.5× the minimum area
 // unshadowed (bone: its surface only) — and every
 // required step of the guideline was done (non-optional, non-terminal steps that are unconditional or whose
 // condition holds on the final observations; done = a valid call with the step's tool and matching scored

@@ -224,7 +224,9 @@ Patient Patient::generate(uint64_t seed) {
 
   // --- Lungs (air behind the lower ribs; bases follow the diaphragm).
   for (double sx : {-1.0, 1.0}) {
-    const double base = (sx < 0 ? lvl("T10") : lvl("T11")) + 0.0;
+    // Lung bases at about the T9 level (the costophrenic recesses are not modelled), above the liver dome
+    // and the spleen; they descend with inspiration like the organs below them.
+    const double base = lvl("T9") + 0.03;
     add(Ellipsoid::make(Vec3(sx * 0.5 * a, base + 0.13, -0.1 * b), Vec3(0.42 * a, 0.13, 0.72 * b)), Tissue::Lung,
         Organ::Lung, 30, 1.0);
   }

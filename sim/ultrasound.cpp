@@ -85,7 +85,7 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
   f.bmode.assign(size_t(N) * S, 0.f);
   f.tissue.assign(size_t(N) * S, 0);
   f.organ.assign(size_t(N) * S, 0);
-  f.transmit_db.assign(size_t(N) * S, -100.f);
+  f.transmit.assign(size_t(N) * S, 0.f);
   f.line_contact.assign(N, 0);
   f.probe_pose = probe_pose;
   f.time_s = world.time();
@@ -111,6 +111,12 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
   std::vector<Interval> hits;
   hits.reserve(64);
   std::vector<uint8_t> lab_t(S), lab_o(S);
+  // Fully developed speckle: exponentially distributed intensity, drawn through a 4096-entry quantile table.
+  static const std::vector<double> exp_lut = [] {
+    std::vector<double> v(4096);
+    for (int i = 0; i < 4096; ++i) v[i] = -std::log((i + 0.5) / 4096.0);
+    return v;
+  }();
   std::vector<double> tgc(S);
   for (int k = 0; k < S; ++k) tgc[k] = std::pow(10.0, spec.tgc_db_per_cm * spec.sample_depth(k) * 100.0 / 10.0);
 
@@ -189,18 +195,18 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
       double v = spec_echo;
       if (lut.echo[t] > 0 && I > 1e-12) {
         const Vec3 q = o + d * spec.sample_depth(k);  // body coordinates: speckle is fixed to the tissue
-        const double u = hash_unit(hash3(int64_t(std::floor(q.x() * 2000)), int64_t(std::floor(q.y() * 2000)),
-                                         int64_t(std::floor(q.z() * 2500)), speckle_seed + t));
+        const uint64_t hsh = hash3(int64_t(std::floor(q.x() * 2000)), int64_t(std::floor(q.y() * 2000)),
+                                   int64_t(std::floor(q.z() * 2500)), speckle_seed + t);
         // Low-frequency texture, refreshed every 4th sample (its lattice is 6 mm, a sample 0.6 mm).
         if (lut.het[t] > 0 && (k & 3) == 0) tex_gain = std::pow(10.0, lut.het[t] * texture(q, texture_seed + t) / 10.0);
-        v += lut.echo[t] * -std::log(u) * (lut.het[t] > 0 ? tex_gain : 1.0) * I;
+        v += lut.echo[t] * exp_lut[hsh >> 52] * (lut.het[t] > 0 ? tex_gain : 1.0) * I;
       }
       if (reverb_at > 0 && k > reverb_at && k % reverb_at == 0) v += reverb_amp * std::pow(0.2, double(k / reverb_at));
       const size_t idx = f.index(i, k);
       out[k] = float(v * tgc[k] + kNoiseFloor * hash_unit(hash3(i, k, 7, speckle_seed)));
       f.tissue[idx] = t;
       f.organ[idx] = lab_o[k];
-      f.transmit_db[idx] = float(10.0 * std::log10(I * tgc[k] + 1e-30));
+      f.transmit[idx] = float(I * tgc[k]);
     }
   }
   // PSF: separable [1 2 1]/4 axially and laterally on the pre-scan grid, then log compression.
@@ -235,7 +241,7 @@ OrganSection organ_section(const SimFrame& f, Organ o) {
       const double r_mm = (sp.radius_m + sp.sample_depth(k)) * 1e3;
       const double area = r_mm * dtheta * dr_mm;
       s.area_mm2 += area;
-      const bool seen = f.line_contact[i] && f.transmit_db[f.index(i, k)] > -30.f;
+      const bool seen = f.line_contact[i] && f.transmit[f.index(i, k)] > 1e-3f;
       if (seen) {
         s.visible_mm2 += area;
         lat += area * r_mm * std::sin(th);

@@ -36,7 +36,7 @@ struct SimFrame {
   std::vector<float> bmode;         // lines × samples, line-major, display values in [0, 1]
   std::vector<uint8_t> tissue;      // ground truth tissue per sample
   std::vector<uint8_t> organ;       // ground truth organ per sample
-  std::vector<float> transmit_db;   // two-way transmitted intensity after TGC, dB (shadow ≪ -30)
+  std::vector<float> transmit;   // two-way transmitted intensity after TGC, linear (shadow ≪ 1e-3 = -30 dB)
   std::vector<uint8_t> line_contact;  // 1 if the scanline's element is coupled to the skin
   Rigid probe_pose;                 // world pose the frame was taken at
   double time_s = 0;

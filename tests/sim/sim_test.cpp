@@ -97,7 +97,7 @@ TEST(Ultrasound, BoneCastsAnAcousticShadow) {
   int first_bone = 0;
   while (f.tissue[f.index(64, first_bone)] != uint8_t(Tissue::Bone)) ++first_bone;
   const int below = std::min(255, first_bone + 40);
-  EXPECT_LT(f.transmit_db[f.index(64, below)], -60.f);
+  EXPECT_LT(f.transmit[f.index(64, below)], 1e-6f);  // below -60 dB
   EXPECT_LT(mean_line(f, 64, below, std::min(256, below + 60)), 0.08);
 }
 
