@@ -199,6 +199,11 @@ void save_pretrained(CausalLM& model, const std::string& dir, const SaveOptions&
   nlohmann::json gen = {{"_from_model_config", true}};
   if (cfg.bos_token_id >= 0) gen["bos_token_id"] = cfg.bos_token_id;
   if (cfg.eos_token_id >= 0) gen["eos_token_id"] = cfg.eos_token_id;
+  // the chat models end a turn with <|im_end|>: transformers' generate() must stop there too, as russ does
+  if (opt.tokenizer && cfg.eos_token_id >= 0) {
+    const int im_end = opt.tokenizer->piece_to_id("<|im_end|>");
+    if (im_end >= 0 && im_end != cfg.eos_token_id) gen["eos_token_id"] = nlohmann::json::array({cfg.eos_token_id, im_end});
+  }
   if (cfg.pad_token_id >= 0) gen["pad_token_id"] = cfg.pad_token_id;
   write_file_atomic(join_path(dir, "generation_config.json"), gen.dump(2) + "\n");
   save_safetensors(join_path(dir, "model.safetensors"), model->hf_state(), {{"format", "pt"}}, dtype);

@@ -34,9 +34,18 @@ ModelConfig parse_model_config(const nlohmann::json& j, const std::string& where
   c.intermediate_size = get_or<int64_t>(j, "intermediate_size", -1, where);
   c.num_hidden_layers = get_or<int64_t>(j, "num_hidden_layers", -1, where);
   c.num_attention_heads = get_or<int64_t>(j, "num_attention_heads", -1, where);
-  c.num_key_value_heads = get_or<int64_t>(j, "num_key_value_heads", c.num_attention_heads, where);
-  const int64_t default_head_dim = c.num_attention_heads > 0 ? c.hidden_size / c.num_attention_heads : -1;
-  c.head_dim = get_or<int64_t>(j, "head_dim", default_head_dim, where);
+  // Defaults as transformers' config classes set them: Qwen3Config has num_key_value_heads = 32 and
+  // head_dim = 128; LlamaConfig derives both (kv heads = attention heads, head_dim = hidden / heads).
+  // An explicit null means "derive" in both.
+  const bool qwen3 = c.model_type == "qwen3";
+  const int64_t derived_head_dim = c.num_attention_heads > 0 ? c.hidden_size / c.num_attention_heads : -1;
+  if (!j.contains("num_key_value_heads")) c.num_key_value_heads = qwen3 ? 32 : c.num_attention_heads;
+  else if (j["num_key_value_heads"].is_null()) c.num_key_value_heads = c.num_attention_heads;
+  else c.num_key_value_heads = get_or<int64_t>(j, "num_key_value_heads", c.num_attention_heads, where);
+  if (!j.contains("head_dim")) c.head_dim = qwen3 ? 128 : derived_head_dim;
+  else if (j["head_dim"].is_null()) c.head_dim = derived_head_dim;
+  else c.head_dim = get_or<int64_t>(j, "head_dim", derived_head_dim, where);
+
   c.rms_norm_eps = get_or<double>(j, "rms_norm_eps", 1e-6, where);
   c.max_position_embeddings = get_or<int64_t>(j, "max_position_embeddings", 4096, where);
   c.tie_word_embeddings = get_or<bool>(j, "tie_word_embeddings", false, where);
@@ -64,10 +73,19 @@ ModelConfig parse_model_config(const nlohmann::json& j, const std::string& where
       fail(Location{where, 0, 0, "/rope_scaling"}, "rope_scaling '" + type + "' is not supported",
            "russ implements unscaled RoPE only");
   }
+  auto partial = [&](const nlohmann::json& obj, const std::string& ptr) {
+    if (obj.contains("partial_rotary_factor") && !obj["partial_rotary_factor"].is_null() &&
+        get_or<double>(obj, "partial_rotary_factor", 1.0, where) != 1.0)
+      fail(Location{where, 0, 0, ptr + "/partial_rotary_factor"}, "partial rotary embeddings are not supported",
+           "russ rotates the whole head_dim; transformers 4.x would rotate only part of it");
+  };
+  partial(j, "");
+  if (j.contains("rope_parameters") && j["rope_parameters"].is_object()) partial(j["rope_parameters"], "/rope_parameters");
   if (get_or<bool>(j, "use_sliding_window", false, where))
     fail(Location{where, 0, 0, "/use_sliding_window"}, "sliding-window attention is not supported");
 
-  c.torch_dtype = get_or<std::string>(j, "torch_dtype", get_or<std::string>(j, "dtype", "float32", where), where);
+  // transformers 5 keeps `dtype` when both keys are present (`torch_dtype` is the 4.x spelling).
+  c.torch_dtype = get_or<std::string>(j, "dtype", get_or<std::string>(j, "torch_dtype", "float32", where), where);
   auto id_or = [&](const char* key) -> int64_t {
     if (!j.contains(key) || j[key].is_null()) return -1;
     if (j[key].is_array()) return j[key].empty() ? -1 : j[key][0].get<int64_t>();
@@ -94,6 +112,10 @@ void validate_model_config(const ModelConfig& c, const std::string& where) {
   positive(c.num_key_value_heads, "num_key_value_heads");
   positive(c.head_dim, "head_dim");
   if (c.head_dim % 2 != 0) fail(Location{where, 0, 0, "/head_dim"}, "head_dim must be even for RoPE");
+  if (c.model_type == "llama" && (c.hidden_size % c.num_attention_heads != 0 || c.head_dim != c.hidden_size / c.num_attention_heads))
+    fail(Location{where, 0, 0, "/head_dim"},
+         "a llama model needs hidden_size divisible by num_attention_heads and head_dim = hidden_size / num_attention_heads",
+         "transformers' LlamaConfig rejects or ignores other shapes; use model_type qwen3 for a decoupled head_dim");
   if (c.num_attention_heads % c.num_key_value_heads != 0)
     fail(Location{where, 0, 0, "/num_key_value_heads"},
          "num_attention_heads (" + std::to_string(c.num_attention_heads) + ") is not a multiple of num_key_value_heads (" +

@@ -11,5 +11,6 @@ russ_add_test(model SOURCES
   generation_test.cpp
   tool_constraint_test.cpp
   cli_test.cpp
+  model_config_test.cpp
   LIBS russ_model)
 add_dependencies(test_model russ)  # cli_test runs the binary

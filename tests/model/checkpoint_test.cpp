@@ -50,6 +50,8 @@ TEST(Checkpoint, SavePretrainedThenLoadGivesIdenticalLogits) {
     torch::NoGradGuard g;
     const torch::Tensor ids = torch::randint(0, 700, {2, 6}, torch::kInt64);
     EXPECT_TRUE(torch::equal(m->forward(ids), back->forward(ids))) << type;
+    const auto gen = russ::load_document(dir + "/generation_config.json").value;
+    EXPECT_EQ(gen["eos_token_id"], nlohmann::json::array({so.tokenizer->eos_id(), so.tokenizer->piece_to_id("<|im_end|>")}));
     const auto cfg = russ::load_document(dir + "/config.json").value;
     EXPECT_EQ(cfg["architectures"][0], type == "qwen3" ? "Qwen3ForCausalLM" : "LlamaForCausalLM");
   }

@@ -25,7 +25,7 @@ inline ModelConfig tiny_config(const std::string& type = "qwen3", int64_t vocab 
   c.num_hidden_layers = 2;
   c.num_attention_heads = 4;
   c.num_key_value_heads = 2;
-  c.head_dim = 16;
+  c.head_dim = type == "llama" ? 8 : 16;  // llama: head_dim = hidden / heads (transformers' LlamaConfig)
   c.rope_theta = 10000.0;
   c.max_position_embeddings = 512;
   c.tie_word_embeddings = type == "qwen3";
