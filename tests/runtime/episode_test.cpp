@@ -3,6 +3,7 @@
 // become observations, never crashes.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 
 #include "guidelines/handbook.h"
@@ -109,4 +110,17 @@ TEST(Episode, UnparseableResponsesAreObservedUntilTheStepLimit) {
   ASSERT_EQ(ep.history.steps.size(), 5u);
   EXPECT_FALSE(ep.history.steps[0].valid);
   EXPECT_NE(ep.history.steps[0].observation.find("could not be used"), std::string::npos);
+}
+
+TEST(SimCli, ScanJsonPrintsOneObjectWithTheDocumentedKeys) {
+  const std::string out = ::testing::TempDir() + "/russ_sim_scan.json";
+  const std::string cmd = std::string(RUSS_BINARY) + " sim scan --guideline aorta_abdominal --seed 2 --json > " + out;
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream f(out);
+  const nlohmann::json j = nlohmann::json::parse(f);
+  for (const char* k : {"guideline", "seed", "success", "steps", "tools", "branches", "failure"}) EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j.at("guideline"), "aorta_abdominal");
+  EXPECT_EQ(j.at("tools").size(), j.at("steps").get<size_t>());
+  // An unknown guideline is a located error with exit code 1.
+  EXPECT_NE(std::system((std::string(RUSS_BINARY) + " sim scan --guideline no_such_guideline 2>/dev/null").c_str()), 0);
 }
