@@ -25,5 +25,7 @@ void register_tokenizer(CLI::App& app);
 void register_model(CLI::App& app);
 // Threads and allocator settings of model/runtime.h; called once at start-up.
 void configure_runtime();
+// Training (app/cmd_train.cpp) and evaluation of a model policy (app/cmd_eval.cpp), built with the trainer.
+void register_train(CLI::App& app);
 
 }  // namespace russ::app

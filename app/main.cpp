@@ -42,6 +42,9 @@ int main(int argc, char** argv) {
   russ::app::register_tokenizer(app);
   russ::app::register_model(app);
 #endif
+#ifdef RUSS_WITH_TRAINER
+  russ::app::register_train(app);
+#endif
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,38 @@
+// russ train sft — thin front end over trainer/sft.h: read the config, run (or resume) the loop, print a summary.
+#include <cstdio>
+
+#include "app/commands.h"
+#include "trainer/sft.h"
+
+namespace russ::app {
+
+void register_train(CLI::App& app) {
+  auto* t = app.add_subcommand("train", "Train the policy (SFT with LoRA, or full training of a from-scratch model)");
+  t->require_subcommand(1);
+  auto* sft = t->add_subcommand("sft", "Supervised fine-tuning on packed trace episodes (configs/sft.json)");
+  static std::string config = "configs/sft.json", out;
+  static trainer::TrainOptions opt;
+  static bool dump = false;
+  sft->add_option("--config", config, "SFT config JSON")->check(CLI::ExistingFile);
+  sft->add_option("--out", out, "Run directory (metrics.jsonl, checkpoints/, adapter/, model/)");
+  sft->add_flag("--resume", opt.resume, "Continue from the newest checkpoint in --out");
+  sft->add_option("--stop-after", opt.stop_after_step, "Stop after this optimiser step (as a killed run would)");
+  sft->add_flag("--dump-config", dump, "Print the resolved config and exit");
+  sft->callback([] {
+    const trainer::SftConfig cfg = trainer::load_sft_config(config);
+    if (dump) {
+      std::printf("%s\n", trainer::to_json(cfg).dump(2).c_str());
+      return;
+    }
+    if (out.empty()) throw CLI::RequiredError("--out");
+    opt.out_dir = out;
+    const trainer::TrainResult r = trainer::train_sft(cfg, opt);
+    std::printf("sft %s: %d steps%s, %zu train / %zu val episodes (%zu cut at max_seq_len), last loss %.4f, val loss %.4f, "
+                "%.1f s, %.0f tokens/s\n",
+                out.c_str(), r.steps, r.stopped_early ? " (stopped early)" : "", r.train_episodes, r.val_episodes,
+                r.truncated_episodes, r.last_loss, r.val_loss, r.wall_s, r.tokens_per_s);
+    if (!r.model_dir.empty()) std::printf("model: %s\n", r.model_dir.c_str());
+  });
+}
+
+}  // namespace russ::app

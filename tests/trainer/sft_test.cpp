@@ -1,0 +1,306 @@
+// SFT trainer tests on a tiny model and synthetic tool-use episodes: packing equals the runtime's
+// tokenization with loss exactly on the assistant turns, strict config, schedule shape, the loss falls, and a
+// run stopped after step k and resumed from its checkpoint reproduces the uninterrupted run.
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "common/text.h"
+#include "datasets/synthetic_tasks.h"
+#include "model/checkpoint.h"
+#include "model/runtime.h"
+#include "model/tokenizer.h"
+#include "trainer/packing.h"
+#include "trainer/sft.h"
+
+namespace russ::trainer {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string temp_dir(const std::string& name) {
+  const auto p = fs::temp_directory_path() / ("russ_trainer_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+// A tiny world: synthetic episodes as trace records, a tokenizer trained on them and a random tiny model.
+struct Fixture {
+  std::string dir, train, val, base;
+  std::vector<nlohmann::json> records;
+};
+
+const Fixture& fixture() {
+  static Fixture f = [] {
+    model::configure_runtime();
+    Fixture f;
+    f.dir = temp_dir("fixture");
+    SyntheticTaskConfig sc;
+    sc.min_steps = 3;
+    sc.max_steps = 4;
+    sc.min_tools = 2;
+    sc.max_tools = 3;
+    SyntheticTaskGenerator gen(sc);
+    std::mt19937_64 rng(7);
+    std::string train, val;
+    std::vector<std::string> corpus;
+    for (int i = 0; i < 14; ++i) {
+      const SyntheticTask task = gen.generate(rng);
+      const TraceEpisode ep = gen.run_episode(task, 100 + i, "syn/" + std::to_string(i));
+      ChatTemplate tmpl({"compact", 0}, task.tools_openai);
+      for (const auto& r : episode_records(ep, tmpl)) {
+        (i < 10 ? train : val) += r.dump() + "\n";
+        f.records.push_back(r);
+      }
+      const auto last = parse_record(episode_records(ep, tmpl).back(), "fixture");
+      corpus.push_back(tmpl.render_prompt(last.prompt) + tmpl.render_target(last.response));
+    }
+    f.train = f.dir + "/train.jsonl";
+    f.val = f.dir + "/val.jsonl";
+    write_file_atomic(f.train, train);
+    write_file_atomic(f.val, val);
+    model::TokenizerTrainOptions to;
+    to.vocab_size = 640;
+    const auto tok = model::Tokenizer::train(corpus, to);
+    model::ModelConfig mc;
+    mc.vocab_size = tok.vocab_size();
+    mc.hidden_size = 32;
+    mc.intermediate_size = 64;
+    mc.num_hidden_layers = 2;
+    mc.num_attention_heads = 4;
+    mc.num_key_value_heads = 2;
+    mc.head_dim = 8;
+    mc.max_position_embeddings = 4096;
+    model::CausalLM net(mc);
+    net->init_weights(3);
+    model::SaveOptions so;
+    so.tokenizer = &tok;
+    f.base = f.dir + "/base";
+    model::save_pretrained(net, f.base, so);
+    return f;
+  }();
+  return f;
+}
+
+SftConfig tiny_config() {
+  SftConfig c;
+  c.base_model = fixture().base;
+  c.train_data = fixture().train;
+  c.val_data = fixture().val;
+  c.lora.r = 4;
+  c.lora.alpha = 8;
+  c.max_steps = 6;
+  c.batch_episodes = 2;
+  c.grad_accum = 2;
+  c.warmup_steps = 2;
+  c.lr = 5e-3;
+  c.eval_every = 3;
+  c.checkpoint_every = 3;
+  c.max_seq_len = 256;
+  c.bf16_autocast = false;
+  return c;
+}
+
+std::vector<nlohmann::json> read_jsonl(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  for (const auto& line : text::split(read_file(path), '\n'))
+    if (!text::trim(line).empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+TEST(Packing, OneSequencePerEpisodeMatchesRuntimeTokenizationWithLossOnAssistantTurnsOnly) {
+  const auto tok = model::Tokenizer::load(fixture().base + "/tokenizer.model");
+  // The last record of the first episode.
+  nlohmann::json last;
+  for (const auto& r : fixture().records)
+    if (r["metadata"]["episode"] == "syn/0") last = r;
+  const TraceExample ex = parse_record(last, "test");
+  ChatTemplate tmpl({"compact", 0}, last["tools"]);
+  const PackedEpisode p = pack_episode(ex, tmpl, tok, 0);
+  const std::string whole = tmpl.render_prompt(ex.prompt) + tmpl.render_target(ex.response);
+  const auto ids = tok.encode(whole);
+  ASSERT_EQ(p.ids.size(), ids.size());
+  for (size_t i = 0; i < ids.size(); ++i) EXPECT_EQ(p.ids[i], ids[i]) << i;
+  // The masked tokens decode to exactly the assistant targets, in order.
+  std::string masked;
+  std::vector<int> run;
+  for (size_t i = 0; i < p.ids.size(); ++i)
+    if (p.loss[i]) run.push_back(static_cast<int>(p.ids[i]));
+  masked = tok.decode(run);
+  std::string expected;
+  for (const auto& h : ex.prompt.history) expected += tmpl.render_target(h.response);
+  expected += tmpl.render_target(ex.response);
+  EXPECT_EQ(masked, expected);
+  EXPECT_EQ(p.turns, ex.prompt.history.size() + 1);
+  // Each step's prompt is a prefix of the packed sequence and is followed by a loss span.
+  const PackedEpisode cut = pack_episode(ex, tmpl, tok, 20);
+  EXPECT_TRUE(cut.truncated);
+  EXPECT_EQ(cut.ids.size(), 20u);
+}
+
+TEST(Packing, LoadKeepsTheLastRecordOfEachEpisode) {
+  const auto tok = model::Tokenizer::load(fixture().base + "/tokenizer.model");
+  const auto eps = load_packed_episodes(fixture().train, {"compact", 0}, tok, 0);
+  EXPECT_EQ(eps.size(), 10u);
+  EXPECT_EQ(eps[0].id, "syn/0");
+  EXPECT_THROW(load_packed_episodes(fixture().train, {"compact", 2}, tok, 0), Error);  // another template version
+}
+
+TEST(SftConfig, RejectsUnknownKeysAndContradictions) {
+  const std::string dir = temp_dir("config");
+  write_file_atomic(dir + "/ok.json", R"({"base_model": "b", "train_data": "t.jsonl", "lora": {"r": 8}, "max_steps": 3})");
+  const SftConfig c = load_sft_config(dir + "/ok.json");
+  EXPECT_EQ(c.lora.r, 8);
+  EXPECT_EQ(c.max_steps, 3);
+  EXPECT_TRUE(fs::path(c.train_data).is_absolute());
+  write_file_atomic(dir + "/bad.json", R"({"base_model": "b", "train_data": "t", "learning_rate": 1})");
+  try {
+    load_sft_config(dir + "/bad.json");
+    FAIL() << "unknown key accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("learning_rate"), std::string::npos) << e.what();
+  }
+  write_file_atomic(dir + "/both.json", R"({"base_model": "b", "init_config": "c", "tokenizer": "t", "train_data": "t"})");
+  EXPECT_THROW(load_sft_config(dir + "/both.json"), Error);
+  write_file_atomic(dir + "/lora.json", R"({"base_model": "b", "train_data": "t", "lora": {"rank": 8}})");
+  EXPECT_THROW(load_sft_config(dir + "/lora.json"), Error);
+}
+
+TEST(Schedule, WarmupThenCosineToTheFloor) {
+  SftConfig c;
+  c.lr = 1.0;
+  c.warmup_steps = 4;
+  c.max_steps = 14;
+  c.min_lr_ratio = 0.1;
+  EXPECT_NEAR(lr_at(c, 0), 0.2, 1e-12);
+  EXPECT_NEAR(lr_at(c, 3), 0.8, 1e-12);
+  EXPECT_NEAR(lr_at(c, 4), 1.0, 1e-12);
+  EXPECT_NEAR(lr_at(c, 9), 0.55, 1e-12);
+  EXPECT_NEAR(lr_at(c, 14), 0.1, 1e-12);
+  for (int s = 5; s < 14; ++s) EXPECT_LT(lr_at(c, s), lr_at(c, s - 1));
+}
+
+TEST(Sft, LossFallsAndTheRunDirectoryIsComplete) {
+  SftConfig c = tiny_config();
+  c.max_steps = 12;
+  c.use_lora = false;  // a random tiny model learns fast only with every weight trainable
+  c.lr = 1e-2;
+  TrainOptions o;
+  o.out_dir = temp_dir("learn");
+  const TrainResult r = train_sft(c, o);
+  EXPECT_EQ(r.steps, 12);
+  const auto m = read_jsonl(o.out_dir + "/metrics.jsonl");
+  double first = -1, last = -1;
+  for (const auto& j : m)
+    if (j.contains("loss")) (first < 0 ? first : last) = j["loss"].get<double>();
+  EXPECT_LT(last, first * 0.8) << "first " << first << " last " << last;
+  EXPECT_TRUE(file_exists(o.out_dir + "/config.json"));
+  EXPECT_TRUE(file_exists(o.out_dir + "/model/model.safetensors"));
+  EXPECT_TRUE(file_exists(o.out_dir + "/model/tokenizer.model"));
+  EXPECT_FALSE(latest_checkpoint(o.out_dir).empty());
+  EXPECT_GT(r.val_loss, 0);
+}
+
+TEST(Sft, LoraRunLearnsAndItsMergedModelEqualsBasePlusAdapter) {
+  SftConfig c = tiny_config();
+  c.lr = 2e-2;
+  TrainOptions o;
+  o.out_dir = temp_dir("lora");
+  train_sft(c, o);
+  const auto m = read_jsonl(o.out_dir + "/metrics.jsonl");
+  EXPECT_LT(m.back()["val_loss"].get<double>(), m[3]["val_loss"].get<double>());  // val at step 3 vs the end
+  EXPECT_TRUE(file_exists(o.out_dir + "/adapter/adapter_model.safetensors"));
+  model::CausalLM merged = model::load_pretrained(o.out_dir + "/model");
+  model::CausalLM adapted = model::load_pretrained(fixture().base);
+  model::load_peft_adapter(adapted, o.out_dir + "/adapter");
+  torch::NoGradGuard ng;
+  const auto ids = torch::tensor(std::vector<int64_t>{3, 7, 11, 19}).unsqueeze(0);
+  EXPECT_TRUE(torch::allclose(merged->forward(ids), adapted->forward(ids), 1e-4, 1e-5));
+}
+
+// Final trainable tensors and every logged metric of a run.
+struct RunTrace {
+  std::vector<torch::Tensor> adapter;
+  std::vector<nlohmann::json> metrics;
+};
+
+RunTrace trace_of(const std::string& dir) {
+  RunTrace t;
+  std::vector<torch::Tensor> saved;
+  torch::load(saved, latest_checkpoint(dir) + "/trainable.pt");
+  t.adapter = saved;
+  t.metrics = read_jsonl(dir + "/metrics.jsonl");
+  return t;
+}
+
+void expect_same_run(const RunTrace& a, const RunTrace& b) {
+  ASSERT_EQ(a.adapter.size(), b.adapter.size());
+  for (size_t i = 0; i < a.adapter.size(); ++i)
+    EXPECT_LE((a.adapter[i] - b.adapter[i]).abs().max().item<double>(), 1e-6) << "tensor " << i;
+  ASSERT_EQ(a.metrics.size(), b.metrics.size());
+  for (size_t i = 0; i < a.metrics.size(); ++i) {
+    for (const char* k : {"step", "loss", "lr", "grad_norm", "val_loss"}) {
+      if (!a.metrics[i].contains(k)) continue;
+      ASSERT_TRUE(b.metrics[i].contains(k)) << k;
+      EXPECT_NEAR(a.metrics[i][k].get<double>(), b.metrics[i][k].get<double>(), 1e-6) << "line " << i << " " << k;
+    }
+  }
+}
+
+TEST(Sft, ResumeAfterStopAtAStepReproducesTheUninterruptedRun) {
+  for (bool lora : {true, false}) {
+    SftConfig c = tiny_config();
+    c.use_lora = lora;
+    c.lr = lora ? 5e-3 : 1e-3;
+    c.weight_decay = 0.01;
+    TrainOptions full;
+    full.out_dir = temp_dir(std::string("full_") + (lora ? "lora" : "all"));
+    full.save_final = false;
+    train_sft(c, full);
+
+    // Killed after step 4: only the step-3 checkpoint survives; step 4 is redone.
+    TrainOptions part = full;
+    part.out_dir = temp_dir(std::string("part_") + (lora ? "lora" : "all"));
+    part.stop_after_step = 4;
+    const TrainResult stopped = train_sft(c, part);
+    EXPECT_TRUE(stopped.stopped_early);
+    EXPECT_EQ(fs::path(latest_checkpoint(part.out_dir)).filename().string(), "step-000003");
+    part.stop_after_step = 0;
+    part.resume = true;
+    const TrainResult resumed = train_sft(c, part);
+    EXPECT_EQ(resumed.steps, 6);
+    expect_same_run(trace_of(full.out_dir), trace_of(part.out_dir));
+  }
+}
+
+TEST(Sft, ResumeWithoutCheckpointIsAnError) {
+  TrainOptions o;
+  o.out_dir = temp_dir("nockpt");
+  o.resume = true;
+  EXPECT_THROW(train_sft(tiny_config(), o), Error);
+}
+
+TEST(Sft, NonFiniteLossStopsWithAMessage) {
+  SftConfig c = tiny_config();
+  c.lr = 1e30;
+  c.grad_clip = 0;
+  c.max_steps = 5;
+  TrainOptions o;
+  o.out_dir = temp_dir("nan");
+  try {
+    train_sft(c, o);
+    FAIL() << "a diverging run did not stop";
+  } catch (const Error& e) {
+    const std::string w = e.what();
+    EXPECT_TRUE(w.find("nan") != std::string::npos || w.find("inf") != std::string::npos) << w;
+  }
+}
+
+}  // namespace
+}  // namespace russ::trainer
