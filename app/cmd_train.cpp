@@ -1,10 +1,25 @@
-// russ train sft — thin front end over trainer/sft.h: read the config, run (or resume) the loop, print a summary.
+// russ train sft|base — thin front ends over trainer/sft.h and trainer/base.h: read the config, run (or resume)
+// the loop, print a summary.
 #include <cstdio>
 
 #include "app/commands.h"
+#include "common/config.h"
+#include "trainer/base.h"
 #include "trainer/sft.h"
 
 namespace russ::app {
+
+namespace {
+
+void print_result(const std::string& out, const trainer::TrainResult& r) {
+  std::printf("train %s: %d steps%s, %zu train / %zu val episodes (%zu cut at max_seq_len), last loss %.4f, val loss %.4f, "
+              "%.1f s, %.0f tokens/s\n",
+              out.c_str(), r.steps, r.stopped_early ? " (stopped early)" : "", r.train_episodes, r.val_episodes,
+              r.truncated_episodes, r.last_loss, r.val_loss, r.wall_s, r.tokens_per_s);
+  if (!r.model_dir.empty()) std::printf("model: %s\n", r.model_dir.c_str());
+}
+
+}  // namespace
 
 void register_train(CLI::App& app) {
   auto* t = app.add_subcommand("train", "Train the policy (SFT with LoRA, or full training of a from-scratch model)");
@@ -26,12 +41,24 @@ void register_train(CLI::App& app) {
     }
     if (out.empty()) throw CLI::RequiredError("--out");
     opt.out_dir = out;
-    const trainer::TrainResult r = trainer::train_sft(cfg, opt);
-    std::printf("sft %s: %d steps%s, %zu train / %zu val episodes (%zu cut at max_seq_len), last loss %.4f, val loss %.4f, "
-                "%.1f s, %.0f tokens/s\n",
-                out.c_str(), r.steps, r.stopped_early ? " (stopped early)" : "", r.train_episodes, r.val_episodes,
-                r.truncated_episodes, r.last_loss, r.val_loss, r.wall_s, r.tokens_per_s);
-    if (!r.model_dir.empty()) std::printf("model: %s\n", r.model_dir.c_str());
+    print_result(out, trainer::train_sft(cfg, opt));
+  });
+
+  auto* base = t->add_subcommand("base", "Prepare the embedded base: synthetic tool-use corpus, tokenizer, from-scratch training");
+  static std::string base_config = "configs/base.json", base_out;
+  static trainer::TrainOptions base_opt;
+  base->add_option("--config", base_config, "Base config JSON")->check(CLI::ExistingFile);
+  base->add_option("--out", base_out, "Run directory (corpus, tokenizer.model, metrics.jsonl, model/)")->required();
+  base->add_flag("--resume", base_opt.resume, "Continue training from the newest checkpoint in --out (corpus kept)");
+  base->add_option("--stop-after", base_opt.stop_after_step, "Stop after this optimiser step");
+  base->callback([] {
+    const trainer::BaseConfig cfg = load_config<trainer::BaseConfig>(base_config);
+    base_opt.out_dir = base_out;
+    const trainer::SftConfig sft = base_opt.resume ? trainer::load_sft_config(base_out + "/sft.json")
+                                                   : trainer::prepare_base(cfg, handbook_dir(), base_out);
+    std::printf("base corpus: %d + %d synthetic episodes, tokenizer %s\n", cfg.train_episodes, cfg.val_episodes,
+                sft.tokenizer.c_str());
+    print_result(base_out, trainer::train_sft(sft, base_opt));
   });
 }
 

@@ -27,5 +27,6 @@ void register_model(CLI::App& app);
 void configure_runtime();
 // Training (app/cmd_train.cpp) and evaluation of a model policy (app/cmd_eval.cpp), built with the trainer.
 void register_train(CLI::App& app);
+void register_eval(CLI::App& app);
 
 }  // namespace russ::app

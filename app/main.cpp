@@ -44,6 +44,7 @@ int main(int argc, char** argv) {
 #endif
 #ifdef RUSS_WITH_TRAINER
   russ::app::register_train(app);
+  russ::app::register_eval(app);
 #endif
 
   try {

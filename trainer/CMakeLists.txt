@@ -4,6 +4,7 @@ add_library(russ_trainer
   sft_config.cpp
   packing.cpp
   sft.cpp
+  base.cpp
 )
 target_include_directories(russ_trainer PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(russ_trainer PUBLIC russ_model russ_datasets russ_common)
+target_link_libraries(russ_trainer PUBLIC russ_model russ_datasets russ_guidelines russ_common)

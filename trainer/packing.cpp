@@ -48,10 +48,12 @@ PackedEpisode pack_episode(const TraceExample& last, const ChatTemplate& tmpl, c
   return out;
 }
 
-std::vector<PackedEpisode> load_packed_episodes(const std::string& path, const ChatTemplateConfig& tmpl_cfg,
-                                                const model::Tokenizer& tok, int max_len) {
+namespace {
+
+// The last record of every episode in a trace file, in first-seen order (records of one episode share
+// metadata.episode; the one with the highest step holds the whole conversation).
+std::vector<nlohmann::json> last_records(const std::string& path) {
   const std::string data = read_file(path);
-  // episode id -> (step, line); keeps first-seen order of episodes
   std::vector<std::string> order;
   std::map<std::string, std::pair<size_t, nlohmann::json>> last;
   int line_no = 0;
@@ -76,21 +78,45 @@ std::vector<PackedEpisode> load_packed_episodes(const std::string& path, const C
     }
   }
   if (order.empty()) fail(Location{path}, "no records", "build a dataset with `russ dataset build`");
-  std::vector<PackedEpisode> out;
+  std::vector<nlohmann::json> out;
   out.reserve(order.size());
+  for (const auto& ep : order) out.push_back(std::move(last.at(ep).second));
+  return out;
+}
+
+// Visits (record, its template, its parsed example), checking the template version.
+template <class F>
+void for_each_episode(const std::string& path, const ChatTemplateConfig& tmpl_cfg, F&& f) {
   std::map<std::string, ChatTemplate> templates;  // by tools JSON
-  for (const auto& ep : order) {
-    const nlohmann::json& rec = last.at(ep).second;
-    const std::string tools_key = rec.value("tools", nlohmann::json::array()).dump();
-    auto t = templates.find(tools_key);
-    if (t == templates.end()) t = templates.emplace(tools_key, ChatTemplate(tmpl_cfg, rec.value("tools", nlohmann::json::array()))).first;
+  for (const auto& rec : last_records(path)) {
+    const nlohmann::json tools = rec.value("tools", nlohmann::json::array());
+    auto t = templates.find(tools.dump());
+    if (t == templates.end()) t = templates.emplace(tools.dump(), ChatTemplate(tmpl_cfg, tools)).first;
+    const std::string ep = rec.value("/metadata/episode"_json_pointer, std::string());
     const std::string version = rec.value("/metadata/template"_json_pointer, std::string());
     if (!version.empty() && version != t->second.version())
       fail(Location{path}, "episode " + ep + " was rendered with template " + version + ", the config asks for " +
                                t->second.version(), "set chat_template to the dataset's form");
-    const TraceExample ex = parse_record(rec, path + " (episode " + ep + ")");
-    out.push_back(pack_episode(ex, t->second, tok, max_len));
+    f(t->second, parse_record(rec, path + " (episode " + ep + ")"));
   }
+}
+
+}  // namespace
+
+std::vector<PackedEpisode> load_packed_episodes(const std::string& path, const ChatTemplateConfig& tmpl_cfg,
+                                                const model::Tokenizer& tok, int max_len) {
+  std::vector<PackedEpisode> out;
+  for_each_episode(path, tmpl_cfg, [&](const ChatTemplate& t, const TraceExample& ex) {
+    out.push_back(pack_episode(ex, t, tok, max_len));
+  });
+  return out;
+}
+
+std::vector<std::pair<std::string, std::string>> episode_texts(const std::string& path, const ChatTemplateConfig& tmpl_cfg) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for_each_episode(path, tmpl_cfg, [&](const ChatTemplate& t, const TraceExample& ex) {
+    out.emplace_back(ex.episode_id, t.render_prompt(ex.prompt) + t.render_target(ex.response));
+  });
   return out;
 }
 

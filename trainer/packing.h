@@ -33,4 +33,7 @@ PackedEpisode pack_episode(const TraceExample& last, const ChatTemplate& tmpl, c
 std::vector<PackedEpisode> load_packed_episodes(const std::string& path, const ChatTemplateConfig& tmpl_cfg,
                                                 const model::Tokenizer& tok, int max_len);
 
+// (episode id, the whole rendered episode text) of every episode in a trace file — a tokenizer corpus.
+std::vector<std::pair<std::string, std::string>> episode_texts(const std::string& path, const ChatTemplateConfig& tmpl_cfg);
+
 }  // namespace russ::trainer

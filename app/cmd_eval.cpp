@@ -1,0 +1,65 @@
+// russ eval | russ report — thin front ends over eval/evaluate.h (metrics, outputs) and eval/model_policy.h.
+#include <cstdio>
+#include <iostream>
+
+#include "app/commands.h"
+#include "common/error.h"
+#include "common/files.h"
+#include "eval/evaluate.h"
+#include "eval/model_policy.h"
+#include "eval/plots.h"
+#include "guidelines/handbook.h"
+#include "runtime/expert.h"
+
+namespace russ::app {
+
+void register_eval(CLI::App& app) {
+  auto* e = app.add_subcommand("eval", "Step-wise accuracy, closed-loop success and validity of a model (or the expert) on a split");
+  static std::string model_dir, adapter, out, metrics;
+  static bool expert = false, unconstrained = false;
+  static EvalOptions opt;
+  e->add_option("--model", model_dir, "HF model directory with tokenizer.model (e.g. runs/sft/model)");
+  e->add_flag("--expert", expert, "Evaluate the expert policy instead (the grader's self-test)");
+  e->add_option("--adapter", adapter, "PEFT adapter directory on top of --model");
+  e->add_option("--split", opt.split, "heldout | train | all")->check(CLI::IsMember({"heldout", "train", "all"}));
+  e->add_option("--guideline", opt.guidelines, "Only these guideline ids (repeatable)");
+  e->add_option("--step-seeds", opt.step_seeds, "Expert episodes per guideline for step-wise accuracy");
+  e->add_option("--max-steps-per-guideline", opt.max_steps_per_guideline, "Cap on scored steps per guideline (0 = all)");
+  e->add_option("--success-seeds", opt.success_seeds, "Closed-loop episodes per guideline (paper: >= 10)");
+  e->add_option("--first-seed", opt.first_seed, "First simulator seed");
+  e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
+  e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");
+  e->add_option("--out", out, "Output directory (eval.json, eval.md, steps.csv, episodes.jsonl, PNGs)")->required();
+  e->callback([] {
+    const Handbook hb = Handbook::load(handbook_dir());
+    std::unique_ptr<rt::Policy> policy;
+    if (expert) {
+      policy = std::make_unique<rt::ExpertPolicy>();
+    } else {
+      if (model_dir.empty()) throw CLI::RequiredError("--model (or --expert)");
+      ModelPolicyOptions mo;
+      mo.constrained = !unconstrained;
+      mo.adapter_dir = adapter;
+      policy = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
+      if (metrics.empty()) metrics = model_dir + "/../metrics.jsonl";
+    }
+    const EvalRun run = evaluate_policy(hb, *policy, opt);
+    const nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
+                                  {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
+                                  {"first_seed", opt.first_seed}};
+    write_eval_outputs(run, out, metrics, extra);
+    std::cout << run.summary.markdown();
+  });
+
+  auto* r = app.add_subcommand("report", "Training curves (PNG) of a run directory and the markdown of its eval.json files");
+  static std::string run_dir;
+  r->add_option("RUN_DIR", run_dir, "Run directory (metrics.jsonl, eval*/eval.json)")->required();
+  r->callback([] {
+    if (file_exists(run_dir + "/metrics.jsonl"))
+      for (const auto& p : plot_metrics_jsonl(run_dir + "/metrics.jsonl", run_dir, {"loss", "val_loss", "lr", "grad_norm", "tokens_per_s"}, "train_"))
+        std::printf("wrote %s\n", p.c_str());
+    for (const auto& f : list_files_recursive(run_dir, {"eval.md"})) std::cout << "\n## " << f << "\n\n" << read_file(f);
+  });
+}
+
+}  // namespace russ::app

@@ -1,0 +1,42 @@
+// evaluate_policy(): the paper's evaluation of any rt::Policy on a split of the handbook (held-out by
+// default). Step-wise accuracy is teacher-forced: expert episodes are run on each guideline, and at every step
+// the policy answers the expert's history and is scored (score_step) against the expert's call. Overall
+// success is closed loop: the policy drives the simulator (run_sim_scan) for `success_seeds` seeds per
+// guideline and success is the world's ground-truth check. Torch-free: the model policy lives in
+// model_policy.h (russ_eval); the expert as the policy is the grader's self-test.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "eval/metrics.h"
+#include "guidelines/handbook.h"
+#include "runtime/episode.h"
+
+namespace russ {
+
+struct EvalOptions {
+  std::string split = "heldout";
+  std::vector<std::string> guidelines;  // subset by id; empty = the whole split
+  int step_seeds = 2;                   // expert episodes per guideline for step-wise accuracy
+  int max_steps_per_guideline = 0;      // 0 = every step of those episodes
+  int success_seeds = 10;               // closed-loop episodes per guideline (0 = skip)
+  uint64_t first_seed = 90000;          // seeds first_seed.. (step-wise) and first_seed + 1000.. (closed loop)
+  int max_episode_steps = 40;
+};
+
+struct EvalRun {
+  std::vector<StepResult> steps;
+  std::vector<EpisodeResult> episodes;
+  EvalSummary summary;
+};
+
+EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOptions& opt);
+
+// eval.json, eval.md, steps.csv, episodes.jsonl and confusion.png into out_dir; training curves
+// (loss.png, val_loss.png) when metrics_jsonl is given and exists.
+void write_eval_outputs(const EvalRun& run, const std::string& out_dir, const std::string& metrics_jsonl = "",
+                        const nlohmann::json& extra = nlohmann::json::object());
+
+}  // namespace russ

@@ -1,0 +1,50 @@
+// ModelPolicy (see model_policy.h).
+#include "eval/model_policy.h"
+
+#include <filesystem>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "common/text.h"
+#include "model/checkpoint.h"
+
+namespace russ {
+
+PromptInput prompt_input(const rt::History& h) {
+  PromptInput in;
+  in.query = h.task;
+  if (h.guideline) in.guideline = h.guideline->render();
+  for (const auto& s : h.steps) in.history.push_back({s.response, s.observation});
+  return in;
+}
+
+ModelPolicy::ModelPolicy(const std::string& model_dir, const nlohmann::json& tools_openai, ModelPolicyOptions opt)
+    : name_("model:" + std::filesystem::path(model_dir).lexically_normal().string()),
+      opt_(std::move(opt)),
+      tmpl_(opt_.chat_template, tools_openai) {
+  if (!file_exists(model_dir + "/tokenizer.model"))
+    fail(Location{model_dir}, "no tokenizer.model in the model directory", "evaluate a directory written by russ train");
+  tok_ = model::Tokenizer::load(model_dir + "/tokenizer.model");
+  model_ = model::load_pretrained(model_dir);
+  if (!opt_.adapter_dir.empty()) model::load_peft_adapter(model_, opt_.adapter_dir);
+  model_->eval();
+  gen_ = std::make_unique<model::Generator>(model_, &tok_, tools_openai);
+}
+
+ModelPolicy::~ModelPolicy() = default;
+
+std::string ModelPolicy::respond(const rt::History& h) { return respond(prompt_input(h)); }
+
+std::string ModelPolicy::respond(const PromptInput& in) {
+  const std::vector<int> ids = tok_.encode(tmpl_.render_prompt(in));
+  prompt_tokens_ = static_cast<int64_t>(ids.size());
+  model::GenerationOptions go;
+  go.max_new_tokens = opt_.max_new_tokens;
+  go.constrained = opt_.constrained;
+  torch::NoGradGuard no_grad;
+  std::string text = gen_->generate({ids}, go).at(0).text;
+  if (text::ends_with(text, ChatTemplate::kImEnd)) text.resize(text.size() - std::string(ChatTemplate::kImEnd).size());
+  return text;
+}
+
+}  // namespace russ

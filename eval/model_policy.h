@@ -1,0 +1,50 @@
+// ModelPolicy — a CausalLM as an rt::Policy: renders the history with the ChatTemplate exactly as the SFT
+// data was rendered (prompt = system, task + guideline, earlier responses and observations), generates
+// greedily with the KV-cache Generator (tool-call constrained decoding on by default) and returns the
+// response text. Part of russ_eval (links libtorch); the metrics stay in the torch-free russ_eval_core.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "datasets/chat_template.h"
+#include "model/generate.h"
+#include "model/tokenizer.h"
+#include "model/transformer.h"
+#include "runtime/episode.h"
+
+namespace russ {
+
+struct ModelPolicyOptions {
+  bool constrained = true;
+  int max_new_tokens = 320;
+  ChatTemplateConfig chat_template;  // must match the training data's template
+  std::string adapter_dir;           // optional PEFT adapter on top of the model directory
+};
+
+class ModelPolicy : public rt::Policy {
+ public:
+  // model_dir: an HF model directory with tokenizer.model; tools_openai: the catalog's OpenAI tools.
+  ModelPolicy(const std::string& model_dir, const nlohmann::json& tools_openai, ModelPolicyOptions opt = {});
+  ~ModelPolicy() override;
+  std::string name() const override { return name_; }
+  std::string respond(const rt::History& h) override;
+  std::string respond(const PromptInput& in);
+  int64_t prompt_tokens() const { return prompt_tokens_; }  // of the last call
+
+ private:
+  std::string name_;
+  ModelPolicyOptions opt_;
+  model::Tokenizer tok_;
+  model::CausalLM model_{nullptr};
+  ChatTemplate tmpl_;
+  std::unique_ptr<model::Generator> gen_;
+  int64_t prompt_tokens_ = 0;
+};
+
+// The prompt input of a runtime history: the task, the rendered guideline, every earlier (response, observation).
+PromptInput prompt_input(const rt::History& h);
+
+}  // namespace russ
