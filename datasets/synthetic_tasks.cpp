@@ -130,11 +130,6 @@ struct ToolDef {
   bool terminal = false;
 };
 
-std::string fmt_value(double v, int decimals) {
-  const double p = std::pow(10.0, decimals);
-  return text::fmt_num(std::round(v * p) / p);
-}
-
 json draw_number(const ParamDef& p, Rng& rng) {
   const double v = p.q.lo + uniform01(rng) * (p.q.hi - p.q.lo);
   const double pw = std::pow(10.0, p.q.decimals);
