@@ -15,6 +15,7 @@
 #include "model/checkpoint.h"
 #include "model/runtime.h"
 #include "model/tokenizer.h"
+#include "trainer/base.h"
 #include "trainer/packing.h"
 #include "trainer/sft.h"
 
@@ -170,6 +171,18 @@ TEST(SftConfig, RejectsUnknownKeysAndContradictions) {
   EXPECT_THROW(load_sft_config(dir + "/both.json"), Error);
   write_file_atomic(dir + "/lora.json", R"({"base_model": "b", "train_data": "t", "lora": {"rank": 8}})");
   EXPECT_THROW(load_sft_config(dir + "/lora.json"), Error);
+}
+
+TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
+  const std::string configs = std::string(RUSS_TEST_DATA) + "/../../configs";
+  for (const char* f : {"sft.json", "sft_short.json"}) {
+    const SftConfig c = load_sft_config(configs + "/" + f);
+    EXPECT_TRUE(c.use_lora) << f;
+    EXPECT_EQ(c.lora.r, 16) << f;
+  }
+  const BaseConfig b = load_config<BaseConfig>(configs + "/base.json");
+  EXPECT_GT(b.train_episodes, 0);
+  EXPECT_FALSE(b.train.contains("use_lora"));
 }
 
 TEST(Schedule, WarmupThenCosineToTheFloor) {
