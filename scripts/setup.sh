@@ -5,7 +5,7 @@ set -euo pipefail
 
 PACKAGES=(
   build-essential cmake ninja-build ccache pkg-config git
-  libtorch-dev libopenblas0-pthread libgoogle-perftools-dev
+  libtorch-dev libopenblas0-pthread libgoogle-perftools-dev libgloo-dev  # Gloo headers: c10d data parallel
   libsentencepiece-dev sentencepiece
   libeigen3-dev nlohmann-json3-dev libopencv-dev libpng-dev
   libgtest-dev libgmock-dev libbenchmark-dev
