@@ -1,7 +1,13 @@
 // Teacher-forced step accuracy and closed-loop success of a policy (see evaluate.h).
 #include "eval/evaluate.h"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <condition_variable>
+#include <functional>
+#include <mutex>
+#include <thread>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -25,6 +31,120 @@ rt::History prefix_history(const rt::History& full, size_t k) {
   return h;
 }
 
+
+// Several closed-loop episodes in lockstep over one BatchPolicy: each live episode runs run_sim_scan in its own
+// thread with a proxy policy that posts its history and waits; the calling thread answers all posted histories
+// with one respond_batch() once every live episode is waiting (or has ended).
+class Lockstep {
+ public:
+  explicit Lockstep(BatchPolicy& policy) : policy_(policy) {}
+
+  class Proxy : public rt::Policy {
+   public:
+    Proxy(Lockstep& ls, std::string name) : ls_(ls), name_(std::move(name)) {}
+    std::string name() const override { return name_; }
+    std::string respond(const rt::History& h) override { return ls_.post(h); }
+
+   private:
+    Lockstep& ls_;
+    std::string name_;
+  };
+
+  // Runs job(i, proxy) for i in [0, n) on up to `width` threads; returns when all are done.
+  void run(size_t n, int width, const std::function<void(size_t, rt::Policy&)>& job, ProgressBar& bar) {
+    std::atomic<size_t> next{0};
+    std::atomic<long> finished{0};
+    std::mutex bar_m;
+    const int threads = static_cast<int>(std::min<size_t>(n, static_cast<size_t>(std::max(1, width))));
+    {
+      std::lock_guard<std::mutex> lk(m_);
+      alive_ = threads;
+    }
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; ++t)
+      pool.emplace_back([&] {
+        Proxy proxy(*this, policy_.name());
+        for (size_t i = next++; i < n; i = next++) {
+          job(i, proxy);
+          std::lock_guard<std::mutex> lk(bar_m);
+          bar.update(++finished);
+        }
+        std::lock_guard<std::mutex> lk(m_);
+        --alive_;
+        cv_.notify_all();
+      });
+    std::exception_ptr error;
+    for (;;) {
+      std::vector<Request*> batch;
+      {
+        std::unique_lock<std::mutex> lk(m_);
+        cv_.wait(lk, [&] { return alive_ == 0 || pending_.size() == static_cast<size_t>(alive_); });
+        if (alive_ == 0) break;
+        batch.swap(pending_);
+      }
+      std::vector<const rt::History*> hs;
+      for (Request* r : batch) hs.push_back(r->history);
+      std::vector<std::string> out;
+      if (!error) try {
+          out = policy_.respond_batch(hs);
+          if (out.size() != hs.size()) fail("respond_batch returned " + std::to_string(out.size()) + " responses for " +
+                                            std::to_string(hs.size()) + " histories");
+        } catch (...) {
+          error = std::current_exception();  // the episodes go on with empty responses and end; rethrown below
+        }
+      std::lock_guard<std::mutex> lk(m_);
+      for (size_t k = 0; k < batch.size(); ++k) {
+        batch[k]->response = error ? std::string() : std::move(out[k]);
+        batch[k]->done = true;
+      }
+      cv_.notify_all();
+    }
+    for (auto& th : pool) th.join();
+    if (error) std::rethrow_exception(error);
+  }
+
+ private:
+  struct Request {
+    const rt::History* history = nullptr;
+    std::string response;
+    bool done = false;
+  };
+
+  std::string post(const rt::History& h) {
+    Request r;
+    r.history = &h;
+    std::unique_lock<std::mutex> lk(m_);
+    pending_.push_back(&r);
+    cv_.notify_all();
+    cv_.wait(lk, [&] { return r.done; });
+    return std::move(r.response);
+  }
+
+  BatchPolicy& policy_;
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::vector<Request*> pending_;
+  int alive_ = 0;
+};
+
+// One closed-loop episode; a scan error (a history the bookkeeping cannot follow) is a failed episode.
+EpisodeResult closed_loop_episode(const Handbook& hb, const Guideline& g, uint64_t seed, rt::Policy& policy,
+                                  const rt::EpisodeOptions& eo) {
+  EpisodeResult e;
+  e.guideline = g.id;
+  e.seed = seed;
+  try {
+    const rt::ScanOutcome out = rt::run_sim_scan(hb, g, seed, &policy, "", eo);
+    e.success = out.success.success;
+    e.steps = out.episode.history.steps.size();
+    e.failure = out.success.failure;
+  } catch (const Error& err) {
+    e.success = false;
+    e.failure = std::string("scan error: ") + err.what();
+  }
+  return e;
+}
+
 }  // namespace
 
 EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOptions& opt) {
@@ -36,11 +156,18 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
   rt::EpisodeOptions eo;
   eo.max_steps = opt.max_episode_steps;
   EvalRun run;
+  BatchPolicy* batched = dynamic_cast<BatchPolicy*>(&policy);
+  const size_t batch = batched ? static_cast<size_t>(std::max(1, opt.batch_size)) : 1;
 
-  // Step-wise accuracy on expert histories.
+  // Step-wise accuracy on expert histories: collect every (history, reference) first, then ask in batches of
+  // similar length. Latency per step is the batch's wall time divided by its size when batched.
   if (opt.step_seeds > 0) {
-    ProgressBar bar("step-wise", static_cast<long>(gs.size()) * opt.step_seeds);
-    long done = 0;
+    struct Item {
+      rt::History history;
+      ToolCall reference;
+      StepResult meta;
+    };
+    std::vector<Item> items;
     for (const Guideline* g : gs) {
       int scored = 0;
       for (int s = 0; s < opt.step_seeds; ++s) {
@@ -50,47 +177,62 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
         for (size_t k = 0; k < full.steps.size(); ++k) {
           if (opt.max_steps_per_guideline > 0 && scored >= opt.max_steps_per_guideline) break;
           if (!full.steps[k].call) continue;  // the expert always calls; kept for safety
-          const rt::History h = prefix_history(full, k);
-          const auto t0 = std::chrono::steady_clock::now();
-          const std::string response = policy.respond(h);
-          const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-          StepResult r = score_step(hb.catalog, *full.steps[k].call, response);
-          r.guideline = g->id;
-          r.episode = g->id + "/s" + std::to_string(seed);
-          r.step = k;
-          r.latency_s = secs;
-          run.steps.push_back(std::move(r));
+          Item it{prefix_history(full, k), *full.steps[k].call, {}};
+          it.meta.guideline = g->id;
+          it.meta.episode = g->id + "/s" + std::to_string(seed);
+          it.meta.step = k;
+          items.push_back(std::move(it));
           ++scored;
         }
-        bar.update(++done);
       }
     }
+    std::vector<size_t> order(items.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](size_t a, size_t b) { return items[a].history.steps.size() < items[b].history.steps.size(); });
+    std::vector<StepResult> results(items.size());
+    ProgressBar bar("step-wise", static_cast<long>(items.size()));
+    for (size_t b0 = 0; b0 < order.size(); b0 += batch) {
+      const size_t b1 = std::min(order.size(), b0 + batch);
+      std::vector<const rt::History*> hs;
+      for (size_t i = b0; i < b1; ++i) hs.push_back(&items[order[i]].history);
+      const auto t0 = std::chrono::steady_clock::now();
+      std::vector<std::string> responses;
+      if (batched) responses = batched->respond_batch(hs);
+      else
+        for (const rt::History* h : hs) responses.push_back(policy.respond(*h));
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      for (size_t i = b0; i < b1; ++i) {
+        Item& it = items[order[i]];
+        StepResult r = score_step(hb.catalog, it.reference, responses.at(i - b0));
+        r.guideline = it.meta.guideline;
+        r.episode = it.meta.episode;
+        r.step = it.meta.step;
+        r.latency_s = secs / static_cast<double>(b1 - b0);
+        results[order[i]] = std::move(r);
+      }
+      bar.update(static_cast<long>(b1));
+    }
     bar.finish();
+    run.steps = std::move(results);
   }
 
-  // Closed-loop success.
+  // Closed-loop success: the policy drives the simulator.
   if (opt.success_seeds > 0) {
-    ProgressBar bar("closed-loop", static_cast<long>(gs.size()) * opt.success_seeds);
-    long done = 0;
-    for (const Guideline* g : gs) {
-      for (int s = 0; s < opt.success_seeds; ++s) {
-        const uint64_t seed = opt.first_seed + 1000 + static_cast<uint64_t>(s);
-        EpisodeResult e;
-        e.guideline = g->id;
-        e.seed = seed;
-        try {
-          const rt::ScanOutcome out = rt::run_sim_scan(hb, *g, seed, &policy, "", eo);
-          e.success = out.success.success;
-          e.steps = out.episode.history.steps.size();
-          e.failure = out.success.failure;
-        } catch (const Error& err) {
-          // run_sim_scan's branch bookkeeping replays the expert over the policy's history and throws on
-          // histories the expert could never produce (e.g. 40 steps without a call); the episode failed.
-          e.success = false;
-          e.failure = std::string("scan error: ") + err.what();
-        }
-        run.episodes.push_back(e);
-        bar.update(++done);
+    std::vector<std::pair<const Guideline*, uint64_t>> jobs;
+    for (const Guideline* g : gs)
+      for (int s = 0; s < opt.success_seeds; ++s) jobs.emplace_back(g, opt.first_seed + 1000 + static_cast<uint64_t>(s));
+    run.episodes.resize(jobs.size());
+    ProgressBar bar("closed-loop", static_cast<long>(jobs.size()));
+    if (batched && batch > 1) {
+      Lockstep ls(*batched);
+      ls.run(jobs.size(), static_cast<int>(batch), [&](size_t i, rt::Policy& proxy) {
+        run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, proxy, eo);
+      }, bar);
+    } else {
+      for (size_t i = 0; i < jobs.size(); ++i) {
+        run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, policy, eo);
+        bar.update(static_cast<long>(i + 1));
       }
     }
     bar.finish();

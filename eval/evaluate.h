@@ -16,6 +16,14 @@
 
 namespace russ {
 
+// A policy that answers several histories with one batched forward pass. evaluate_policy() batches the
+// step-wise prompts and runs the closed-loop episodes in lockstep (one thread per live episode, one batched
+// call per round) when the policy implements this; any other policy is asked one history at a time.
+class BatchPolicy : public rt::Policy {
+ public:
+  virtual std::vector<std::string> respond_batch(const std::vector<const rt::History*>& histories) = 0;
+};
+
 struct EvalOptions {
   std::string split = "heldout";
   std::vector<std::string> guidelines;  // subset by id; empty = the whole split
@@ -24,6 +32,7 @@ struct EvalOptions {
   int success_seeds = 10;               // closed-loop episodes per guideline (0 = skip)
   uint64_t first_seed = 90000;          // seeds first_seed.. (step-wise) and first_seed + 1000.. (closed loop)
   int max_episode_steps = 40;
+  int batch_size = 16;  // histories per batched call, and live closed-loop episodes (BatchPolicy only)
 };
 
 struct EvalRun {

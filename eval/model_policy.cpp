@@ -35,16 +35,29 @@ ModelPolicy::~ModelPolicy() = default;
 
 std::string ModelPolicy::respond(const rt::History& h) { return respond(prompt_input(h)); }
 
-std::string ModelPolicy::respond(const PromptInput& in) {
-  const std::vector<int> ids = tok_.encode(tmpl_.render_prompt(in));
-  prompt_tokens_ = static_cast<int64_t>(ids.size());
+std::string ModelPolicy::respond(const PromptInput& in) { return respond_batch(std::vector<PromptInput>{in}).at(0); }
+
+std::vector<std::string> ModelPolicy::respond_batch(const std::vector<const rt::History*>& histories) {
+  std::vector<PromptInput> ins;
+  for (const rt::History* h : histories) ins.push_back(prompt_input(*h));
+  return respond_batch(ins);
+}
+
+std::vector<std::string> ModelPolicy::respond_batch(const std::vector<PromptInput>& inputs) {
+  std::vector<std::vector<int>> prompts;
+  for (const auto& in : inputs) prompts.push_back(tok_.encode(tmpl_.render_prompt(in)));
+  if (!prompts.empty()) prompt_tokens_ = static_cast<int64_t>(prompts.back().size());
   model::GenerationOptions go;
   go.max_new_tokens = opt_.max_new_tokens;
   go.constrained = opt_.constrained;
   torch::NoGradGuard no_grad;
-  std::string text = gen_->generate({ids}, go).at(0).text;
-  if (text::ends_with(text, ChatTemplate::kImEnd)) text.resize(text.size() - std::string(ChatTemplate::kImEnd).size());
-  return text;
+  std::vector<std::string> out;
+  for (auto& g : gen_->generate(prompts, go)) {
+    std::string text = std::move(g.text);
+    if (text::ends_with(text, ChatTemplate::kImEnd)) text.resize(text.size() - std::string(ChatTemplate::kImEnd).size());
+    out.push_back(std::move(text));
+  }
+  return out;
 }
 
 }  // namespace russ

@@ -1,4 +1,4 @@
-// ModelPolicy — a CausalLM as an rt::Policy: renders the history with the ChatTemplate exactly as the SFT
+// ModelPolicy — a CausalLM as an rt::Policy (and a BatchPolicy): renders the history with the ChatTemplate exactly as the SFT
 // data was rendered (prompt = system, task + guideline, earlier responses and observations), generates
 // greedily with the KV-cache Generator (tool-call constrained decoding on by default) and returns the
 // response text. Part of russ_eval (links libtorch); the metrics stay in the torch-free russ_eval_core.
@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "datasets/chat_template.h"
+#include "eval/evaluate.h"
 #include "model/generate.h"
 #include "model/tokenizer.h"
 #include "model/transformer.h"
@@ -24,7 +25,7 @@ struct ModelPolicyOptions {
   std::string adapter_dir;           // optional PEFT adapter on top of the model directory
 };
 
-class ModelPolicy : public rt::Policy {
+class ModelPolicy : public BatchPolicy {
  public:
   // model_dir: an HF model directory with tokenizer.model; tools_openai: the catalog's OpenAI tools.
   ModelPolicy(const std::string& model_dir, const nlohmann::json& tools_openai, ModelPolicyOptions opt = {});
@@ -32,6 +33,9 @@ class ModelPolicy : public rt::Policy {
   std::string name() const override { return name_; }
   std::string respond(const rt::History& h) override;
   std::string respond(const PromptInput& in);
+  // One left-padded batched generation over several histories (evaluate_policy's batched mode).
+  std::vector<std::string> respond_batch(const std::vector<const rt::History*>& histories) override;
+  std::vector<std::string> respond_batch(const std::vector<PromptInput>& inputs);
   int64_t prompt_tokens() const { return prompt_tokens_; }  // of the last call
 
  private:

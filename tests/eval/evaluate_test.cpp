@@ -1,7 +1,9 @@
 // Grader self-test: the expert as the policy scores 1.0 on step-wise accuracy and validity on held-out
 // guidelines, and its closed-loop success equals the simulator's own expert scans; a policy that never calls a
-// tool scores 0 with every prediction NO_CALL.
+// tool scores 0 with every prediction NO_CALL; batched lockstep evaluation equals one-at-a-time.
 #include <gtest/gtest.h>
+
+#include <algorithm>
 
 #include "eval/evaluate.h"
 #include "runtime/expert.h"
@@ -55,6 +57,47 @@ TEST(Evaluate, APolicyThatNeverCallsScoresZero) {
   EXPECT_EQ(run.summary.validity.k, 0u);
   EXPECT_EQ(run.summary.success.k, 0u);
   for (const auto& s : run.steps) EXPECT_EQ(s.predicted_tool, "NO_CALL");
+}
+
+// The expert behind the batched interface: answers each history of a batch and records the batch sizes.
+class BatchedExpert : public BatchPolicy {
+ public:
+  std::string name() const override { return "batched-expert"; }
+  std::string respond(const rt::History& h) override { return expert_.respond(h); }
+  std::vector<std::string> respond_batch(const std::vector<const rt::History*>& hs) override {
+    sizes.push_back(hs.size());
+    std::vector<std::string> out;
+    for (const rt::History* h : hs) out.push_back(expert_.respond(*h));
+    return out;
+  }
+  std::vector<size_t> sizes;
+
+ private:
+  rt::ExpertPolicy expert_;
+};
+
+TEST(Evaluate, BatchedLockstepEvaluationEqualsOneAtATime) {
+  EvalOptions o = small_options();
+  o.success_seeds = 3;
+  o.batch_size = 3;
+  BatchedExpert batched;
+  const EvalRun a = evaluate_policy(handbook(), batched, o);
+  rt::ExpertPolicy expert;
+  const EvalRun b = evaluate_policy(handbook(), expert, o);
+  // Several live episodes were answered by one call, and nothing else changed.
+  EXPECT_GT(*std::max_element(batched.sizes.begin(), batched.sizes.end()), 1u);
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  for (size_t i = 0; i < a.steps.size(); ++i) {
+    EXPECT_EQ(a.steps[i].episode, b.steps[i].episode);
+    EXPECT_EQ(a.steps[i].step, b.steps[i].step);
+    EXPECT_EQ(a.steps[i].correct, b.steps[i].correct);
+  }
+  ASSERT_EQ(a.episodes.size(), b.episodes.size());
+  for (size_t i = 0; i < a.episodes.size(); ++i) {
+    EXPECT_EQ(a.episodes[i].seed, b.episodes[i].seed);
+    EXPECT_EQ(a.episodes[i].success, b.episodes[i].success);
+    EXPECT_EQ(a.episodes[i].steps, b.episodes[i].steps);
+  }
 }
 
 }  // namespace
