@@ -1,62 +1,47 @@
 // The guideline-following expert policy (see expert.h).
 #include "runtime/expert.h"
 
-#include <map>
-
 #include "common/error.h"
 #include "common/text.h"
+#include "guidelines/workflow.h"
 
 namespace russ::rt {
 
 namespace {
 
-// Advances from `ptr` to the first step whose `when` holds, recording the decisions.
-int first_applicable(const Guideline& g, int ptr, const std::map<std::string, nlohmann::json>& vars,
-                     std::vector<BranchEvent>& ev) {
-  while (ptr < int(g.steps.size())) {
-    const GuidelineStep& s = g.steps[ptr];
-    if (!s.when) return ptr;
-    const bool holds = s.when->eval(vars);
-    ev.push_back({s.id, "when", holds});
-    if (holds) return ptr;
-    ++ptr;
-  }
-  return ptr;
+// The branch events of one workflow decision: the `then` of the step left (`from`), the `when`s passed
+// over, and the `when` of the step arrived at.
+void record(const Guideline& g, int from, const StepDecision& sd, std::vector<BranchEvent>& ev) {
+  if (from >= 0 && g.steps[size_t(from)].then) ev.push_back({g.steps[size_t(from)].id, "then", sd.via_jump});
+  for (int i : sd.skipped) ev.push_back({g.steps[size_t(i)].id, "when", false});
+  if (sd.step >= 0 && g.steps[size_t(sd.step)].when) ev.push_back({g.steps[size_t(sd.step)].id, "when", true});
 }
 
 }  // namespace
 
 ExpertDecision expert_decide(const Guideline& g, const History& h) {
   ExpertDecision d;
-  std::map<std::string, nlohmann::json> vars;
-  std::map<std::string, int> jumps;
-  int ptr = 0;
+  GuidelineWorkflow wf(g);
+  ObservationVars vars;
+  record(g, -1, wf.start(vars), d.branches);
   for (const StepRecord& rec : h.steps) {
-    ptr = first_applicable(g, ptr, vars, d.branches);
-    if (ptr >= int(g.steps.size())) fail("guideline '" + g.id + "' ran past its last step", "its last step must be unconditional and terminal");
-    const GuidelineStep& s = g.steps[ptr];
-    if (rec.result.is_object() && rec.result.value("status", "") == "ok")
-      for (const auto& [k, v] : rec.result.at("observes").items()) vars[k] = v;
-    if (rec.result.is_object() && rec.result.value("tool", "") == "finish") {
-      d.step = -1;
+    if (wf.finished()) {  // the history goes on past the terminal step: no step of the guideline left
+      d.off_guideline = true;
       return d;
     }
-    if (s.then) {
-      const bool cond = !s.then->when || s.then->when->eval(vars);
-      const bool take = cond && jumps[s.id] < s.then->max;
-      d.branches.push_back({s.id, "then", take});
-      if (take) {
-        ++jumps[s.id];
-        ptr = g.step_index(s.then->step);
-        continue;
-      }
-    }
-    ++ptr;
+    if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes") &&
+        rec.result.at("observes").is_object())
+      for (const auto& [k, v] : rec.result.at("observes").items()) vars[k] = v;
+    if (rec.result.is_object() && rec.result.value("tool", "") == "finish") return d;  // d.step = -1: ended
+    const int from = wf.current();
+    record(g, from, wf.advance(vars), d.branches);
   }
-  ptr = first_applicable(g, ptr, vars, d.branches);
-  if (ptr >= int(g.steps.size())) fail("guideline '" + g.id + "' ran past its last step", "its last step must be unconditional and terminal");
-  d.step = ptr;
-  d.call = g.steps[ptr].call;
+  if (wf.finished()) {
+    d.off_guideline = true;
+    return d;
+  }
+  d.step = wf.current();
+  d.call = g.steps[size_t(d.step)].call;
   return d;
 }
 
@@ -78,6 +63,9 @@ std::string TemplateRationale::write(const Guideline& g, int step, const History
 std::string ExpertPolicy::respond(const History& h) {
   if (!h.guideline) fail("the expert policy needs the episode's guideline in the history");
   const ExpertDecision d = expert_decide(*h.guideline, h);
+  if (d.off_guideline)  // someone else's history ran past the guideline's end: close the examination
+    return render_response("The history went past the guideline's last step; nothing of it is left to do.",
+                           ToolCall{"finish", {{"status", "failed"}, {"summary", "The examination went off the guideline."}}});
   if (d.step < 0) fail("the expert was asked for a step after the examination finished");
   return render_response(rationale_->write(*h.guideline, d.step, h), d.call);
 }

@@ -1,9 +1,10 @@
 // ExpertPolicy — follows the guideline's annotations against the observations exactly as
-// guidelines/handbook/README.md specifies (skip a step whose `when` is false, emit its call, take its
-// `then` jump while the condition holds and the jump count is below `max`, stop at a terminal tool). It is
-// stateless: every decision replays the history from the first step, so it also gives the reference call
-// for any history the expert itself produced (teacher forcing for datasets and evaluation). The
-// `<think>` text comes from a separate, pluggable RationaleWriter.
+// guidelines/handbook/README.md specifies, by walking guidelines/workflow.h (GuidelineWorkflow, the one
+// implementation of the annotation semantics). It is stateless: every decision replays the history from
+// the first step, so it also gives the reference call for any history the expert itself produced (teacher
+// forcing for datasets and evaluation). Any other history is replayed best-effort: once it runs past the
+// guideline's terminal step the decision says `off_guideline` instead of failing. The `<think>` text
+// comes from a separate, pluggable RationaleWriter.
 #pragma once
 
 #include <memory>
@@ -36,13 +37,14 @@ struct BranchEvent {
 };
 
 struct ExpertDecision {
-  int step = -1;                      // guideline step to emit next (-1: the episode already ended)
+  int step = -1;                      // guideline step to emit next (-1: the episode ended or went off the guideline)
   ToolCall call;
   std::vector<BranchEvent> branches;  // every decision made while replaying the history
+  bool off_guideline = false;         // the history went on past the guideline's terminal step
 };
 
 // Replays the annotations over `h` (each history step is taken as the execution of the step the expert
-// would have emitted) and returns the next step.
+// would have emitted) and returns the next step. Never throws for any history.
 ExpertDecision expert_decide(const Guideline& g, const History& h);
 
 class ExpertPolicy : public Policy {

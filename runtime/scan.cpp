@@ -27,7 +27,9 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
   ScanOutcome out;
   out.episode = run_episode(pol, tools, hb.catalog, g, task, opt);
   out.success = evaluate_success(g, out.episode, hb.catalog, sim, tools.state());
-  out.branches = expert_decide(g, out.episode.history).branches;
+  const ExpertDecision replay = expert_decide(g, out.episode.history);  // best-effort for any policy
+  out.branches = replay.branches;
+  out.off_guideline = replay.off_guideline;
   json toolnames = json::array(), branches = json::array();
   for (const StepRecord& s : out.episode.history.steps) toolnames.push_back(s.call ? s.call->name : "<unparsed>");
   for (const BranchEvent& b : out.branches) branches.push_back(b.key());
@@ -38,6 +40,7 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
                  {"steps", out.episode.history.steps.size()},
                  {"tools", toolnames},
                  {"branches", branches},
+                 {"off_guideline", out.off_guideline},
                  {"failure", out.success.success ? json(nullptr) : json(out.success.failure)},
                  {"end", episode_end_name(out.episode.end)},
                  {"finish_status", out.episode.finish_status},

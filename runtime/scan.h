@@ -18,7 +18,8 @@ namespace russ::rt {
 struct ScanOutcome {
   Episode episode;
   SuccessReport success;
-  std::vector<BranchEvent> branches;  // the annotation decisions over the episode
+  std::vector<BranchEvent> branches;  // the annotation decisions over the episode (best-effort for non-expert policies)
+  bool off_guideline = false;         // the policy's history went on past the guideline's terminal step
   nlohmann::json summary;             // {"guideline","seed","success","steps","tools","branches","failure",...}
 };
 

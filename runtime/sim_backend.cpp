@@ -74,6 +74,7 @@ UltrasoundFrame SimBackend::acquire() {
   u.force_n = force_;
   u.id = next_frame_++;
   truth_[u.id] = sim::organ_section(f, world_.target());
+  if (keep_labels_) labels_[u.id] = f.organ;
   return u;
 }
 

@@ -38,6 +38,12 @@ class SimBackend : public RobotArm, public DepthCamera, public UltrasoundProbe, 
   sim::Organ target() const { return world_.target(); }
   // Ground truth of the target organ in a frame this backend produced.
   const sim::OrganSection& truth(long frame_id) const;
+  // Diagnostics only (never the tools): keep every frame's ground-truth organ label per sample.
+  void keep_labels(bool on) { keep_labels_ = on; }
+  const std::vector<uint8_t>* labels(long frame_id) const {
+    auto it = labels_.find(frame_id);
+    return it == labels_.end() ? nullptr : &it->second;
+  }
   const sim::ProbeSpec& probe_spec() const { return spec_; }
   long frames_rendered() const { return next_frame_; }
 
@@ -51,6 +57,8 @@ class SimBackend : public RobotArm, public DepthCamera, public UltrasoundProbe, 
   int captures_ = 0;
   bool moved_flag_ = false;
   std::map<long, sim::OrganSection> truth_;
+  bool keep_labels_ = false;
+  std::map<long, std::vector<uint8_t>> labels_;
 };
 
 // Population atlas of the simulator's patient generator (mean landmark placement over `n` patients drawn

@@ -5,6 +5,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <random>
 
 #include "guidelines/handbook.h"
 #include "runtime/scan.h"
@@ -22,6 +23,33 @@ class GarbagePolicy : public Policy {
  public:
   std::string name() const override { return "garbage"; }
   std::string respond(const History&) override { return "I think I will just move the robot somewhere."; }
+};
+// Picks any call of any guideline at random (finish only rarely), sometimes garbage: the kind of history an
+// untrained model produces.
+class RandomPolicy : public Policy {
+ public:
+  explicit RandomPolicy(unsigned seed) : rng_(seed) {
+    for (const Guideline* g : handbook().split("all"))
+      for (const GuidelineStep& s : g->steps)
+        if (s.call.name != "finish") calls_.push_back(s.call);
+  }
+  std::string name() const override { return "random"; }
+  std::string respond(const History&) override {
+    const unsigned r = rng_() % 100;
+    if (r < 8) return "<think>hmm</think> no tool";
+    if (r < 11) return render_response("done", ToolCall{"finish", {{"status", "success"}, {"summary", "random"}}});
+    return render_response("random", calls_[rng_() % calls_.size()]);
+  }
+
+ private:
+  std::mt19937 rng_;
+  std::vector<ToolCall> calls_;
+};
+// Repeats the guideline's first call for ever: never reaches finish, walks the replay off the guideline.
+class StuckPolicy : public Policy {
+ public:
+  std::string name() const override { return "stuck"; }
+  std::string respond(const History& h) override { return render_response("again", h.guideline->steps.front().call); }
 };
 }  // namespace
 
@@ -123,4 +151,36 @@ TEST(SimCli, ScanJsonPrintsOneObjectWithTheDocumentedKeys) {
   EXPECT_EQ(j.at("tools").size(), j.at("steps").get<size_t>());
   // An unknown guideline is a located error with exit code 1.
   EXPECT_NE(std::system((std::string(RUSS_BINARY) + " sim scan --guideline no_such_guideline 2>/dev/null").c_str()), 0);
+}
+
+TEST(Episode, AnyPolicyHistoryIsScoredWithoutThrowing) {
+  // An evaluated model can produce any history; the scan must score it (branch bookkeeping best-effort,
+  // "off_guideline" when the history outlives the guideline) and never throw.
+  EpisodeOptions opt;
+  opt.max_steps = 24;
+  int off = 0, runs = 0;
+  for (const char* id : {"kidney_right_flank", "gallbladder_subcostal", "lumbar_spine_prone"}) {
+    const Guideline& g = handbook().get(id);
+    for (unsigned seed = 0; seed < 2; ++seed) {
+      RandomPolicy random(seed * 7 + 1);
+      ScanOutcome o;
+      ASSERT_NO_THROW(o = run_sim_scan(handbook(), g, seed, &random, "", opt)) << id << " seed " << seed;
+      EXPECT_FALSE(o.summary.at("success").get<bool>() && o.summary.at("finish_status") != "success");
+      EXPECT_TRUE(o.summary.at("off_guideline").is_boolean());
+      ++runs;
+    }
+    StuckPolicy stuck;
+    ScanOutcome o;
+    ASSERT_NO_THROW(o = run_sim_scan(handbook(), g, 3, &stuck, "", opt)) << id;
+    EXPECT_FALSE(o.success.success);
+    EXPECT_EQ(o.episode.end, EpisodeEnd::StepLimit);
+    off += o.off_guideline;  // 24 non-finish steps take any of these guidelines past their terminal step
+    // The expert, asked for a reference call after such a history, closes the examination instead of failing.
+    ExpertPolicy expert;
+    std::string reply;
+    ASSERT_NO_THROW(reply = expert.respond(o.episode.history));
+    EXPECT_NE(reply.find("finish"), std::string::npos);
+  }
+  EXPECT_EQ(off, 3);
+  EXPECT_EQ(runs, 6);
 }
