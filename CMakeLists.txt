@@ -13,7 +13,7 @@ endif()
 option(RUSS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RUSS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(RUSS_WITH_TORCH "Build the libtorch modules (model and above); OFF builds the torch-free core only" ON)
-set(RUSS_TORCH_MODULES model rollout trainer)
+set(RUSS_TORCH_MODULES model rollout trainer pipeline)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -31,7 +31,7 @@ find_package(CLI11 REQUIRED)
 
 # One library per module, in dependency order (lower never includes higher; see docs/architecture.md).
 # Torch-free core first; model/ and above link libtorch (found in model/CMakeLists.txt).
-foreach(module common reward guidelines sim runtime model datasets rollout trainer eval)
+foreach(module common reward guidelines sim runtime model datasets rollout trainer eval pipeline)
   if(NOT RUSS_WITH_TORCH AND module IN_LIST RUSS_TORCH_MODULES)
     continue()
   endif()

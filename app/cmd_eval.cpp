@@ -29,6 +29,9 @@ void register_eval(CLI::App& app) {
   e->add_option("--first-seed", opt.first_seed, "First simulator seed");
   e->add_option("--batch-size", opt.batch_size, "Histories per batched generation and live closed-loop episodes (1 = one at a time)")
       ->check(CLI::Range(1, 256));
+  e->add_option("--closed-loop", opt.closed_loop, "parallel (workers on forks, prefix KV cache) | lockstep (one batched call per round)")
+      ->check(CLI::IsMember({"parallel", "lockstep"}));
+  e->add_option("--workers", opt.workers, "Closed-loop episodes at once in parallel mode")->check(CLI::Range(1, 64));
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");
   e->add_option("--out", out, "Output directory (eval.json, eval.md, steps.csv, episodes.jsonl, PNGs)")->required();
@@ -48,7 +51,7 @@ void register_eval(CLI::App& app) {
     const EvalRun run = evaluate_policy(hb, *policy, opt);
     const nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
-                                  {"first_seed", opt.first_seed}, {"batch_size", opt.batch_size}};
+                                  {"first_seed", opt.first_seed}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();
   });

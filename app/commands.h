@@ -28,5 +28,7 @@ void configure_runtime();
 // Training (app/cmd_train.cpp) and evaluation of a model policy (app/cmd_eval.cpp), built with the trainer.
 void register_train(CLI::App& app);
 void register_eval(CLI::App& app);
+// The one-command pipeline (app/cmd_pipeline.cpp), built with russ_pipeline (RUSS_WITH_PIPELINE).
+void register_pipeline(CLI::App& app);
 
 }  // namespace russ::app

@@ -46,6 +46,9 @@ int main(int argc, char** argv) {
   russ::app::register_train(app);
   russ::app::register_eval(app);
 #endif
+#ifdef RUSS_WITH_PIPELINE
+  russ::app::register_pipeline(app);
+#endif
 
   try {
     app.parse(argc, argv);

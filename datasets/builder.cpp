@@ -2,10 +2,13 @@
 #include "datasets/builder.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -45,6 +48,8 @@ void read_config(ConfigReader& r, DatasetConfig& c) {
   r.optional("coverage_top_up_seeds", c.coverage_top_up_seeds);
   r.optional("only_successful", c.only_successful);
   r.optional("allow_heldout", c.allow_heldout);
+  r.optional("workers", c.workers);
+  if (c.workers < 1 || c.workers > 64) r.error("workers", "workers must be in [1, 64]");
   r.section("chat_template", c.chat_template);
   r.section("teacher", c.teacher);
   if (c.seeds_per_guideline < 1) r.error("seeds_per_guideline", "seeds_per_guideline must be >= 1");
@@ -64,6 +69,7 @@ json to_json(const DatasetConfig& c) {
           {"first_seed", c.first_seed},
           {"val_fraction", c.val_fraction},
           {"coverage_top_up_seeds", c.coverage_top_up_seeds},
+          {"workers", c.workers},
           {"only_successful", c.only_successful},
           {"allow_heldout", c.allow_heldout},
           {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
@@ -158,9 +164,39 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
   size_t episodes = 0, expert_success = 0;
   const int n_val = static_cast<int>(std::round(cfg.val_fraction * cfg.seeds_per_guideline));
 
+  // The base seeds' examinations are independent: scan them on `workers` threads first (the expert and the
+  // simulator are per episode), then assemble in guideline/seed order so the output never depends on it.
   ProgressBar bar("dataset", static_cast<long>(guidelines.size()) * cfg.seeds_per_guideline);
   long done = 0;
-  for (const Guideline* g : guidelines) {
+  const size_t per_g = static_cast<size_t>(cfg.seeds_per_guideline);
+  std::vector<rt::ScanOutcome> scanned(guidelines.size() * per_g);
+  {
+    std::atomic<size_t> next{0};
+    std::mutex m;
+    std::vector<std::exception_ptr> errors(static_cast<size_t>(cfg.workers));
+    std::vector<std::thread> pool;
+    for (int w = 0; w < cfg.workers; ++w)
+      pool.emplace_back([&, w] {
+        try {
+          for (size_t j = next++; j < scanned.size(); j = next++) {
+            const Guideline* g = guidelines[j / per_g];
+            const uint64_t seed = cfg.first_seed + static_cast<uint64_t>(j % per_g);
+            rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
+            scanned[j] = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, g->queries[seed % g->queries.size()]);
+            std::lock_guard<std::mutex> lk(m);
+            bar.update(++done, g->id);
+          }
+        } catch (...) {
+          errors[static_cast<size_t>(w)] = std::current_exception();
+          next = scanned.size();
+        }
+      });
+    for (auto& t : pool) t.join();
+    for (auto& e : errors)
+      if (e) std::rethrow_exception(e);
+  }
+  for (size_t gi = 0; gi < guidelines.size(); ++gi) {
+    const Guideline* g = guidelines[gi];
     std::set<std::string> seen_branches;
     size_t g_success = 0, g_kept = 0;
     const auto possible = possible_branches(*g);
@@ -170,9 +206,12 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
       if (top_up && std::all_of(possible.begin(), possible.end(), [&](const std::string& b) { return seen_branches.count(b) > 0; })) break;
       const uint64_t seed = cfg.first_seed + static_cast<uint64_t>(i);
       const std::string query = g->queries[seed % g->queries.size()];
-      rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
-      const rt::ScanOutcome out = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, query);
-      if (!top_up) bar.update(++done, g->id);
+      rt::ScanOutcome topped;
+      if (top_up) {
+        rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
+        topped = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, query);
+      }
+      const rt::ScanOutcome& out = top_up ? topped : scanned[gi * per_g + static_cast<size_t>(i)];
       const bool success = out.success.success;
       if (!top_up) {
         ++episodes;

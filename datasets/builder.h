@@ -34,6 +34,7 @@ struct DatasetConfig {
                                     // branch the dataset lacks, until every branch is covered (training split)
   bool only_successful = false;     // drop episodes the expert failed (their steps are still correct references)
   bool allow_heldout = false;       // build an evaluation trace set on held-out guidelines (never for training)
+  int workers = 2;                  // threads scanning the base seeds (the output does not depend on it)
   ChatTemplateConfig chat_template;
   TeacherConfig teacher;
 };

@@ -224,7 +224,31 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       for (int s = 0; s < opt.success_seeds; ++s) jobs.emplace_back(g, opt.first_seed + 1000 + static_cast<uint64_t>(s));
     run.episodes.resize(jobs.size());
     ProgressBar bar("closed-loop", static_cast<long>(jobs.size()));
-    if (batched && batch > 1) {
+    const ForkablePolicy* forkable = dynamic_cast<const ForkablePolicy*>(&policy);
+    if (forkable && opt.closed_loop == "parallel" && opt.workers > 1) {
+      std::atomic<size_t> next{0};
+      std::mutex bar_m;
+      long finished = 0;
+      std::vector<std::thread> pool;
+      std::vector<std::exception_ptr> errors(static_cast<size_t>(opt.workers));
+      for (int w = 0; w < opt.workers; ++w)
+        pool.emplace_back([&, w] {
+          try {
+            std::unique_ptr<rt::Policy> copy = forkable->fork();
+            for (size_t i = next++; i < jobs.size(); i = next++) {
+              run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, *copy, eo);
+              std::lock_guard<std::mutex> lk(bar_m);
+              bar.update(++finished);
+            }
+          } catch (...) {
+            errors[static_cast<size_t>(w)] = std::current_exception();
+            next = jobs.size();  // the other workers stop after their current episode
+          }
+        });
+      for (auto& t : pool) t.join();
+      for (auto& e : errors)
+        if (e) std::rethrow_exception(e);
+    } else if (batched && opt.closed_loop == "lockstep" && batch > 1) {
       Lockstep ls(*batched);
       ls.run(jobs.size(), static_cast<int>(batch), [&](size_t i, rt::Policy& proxy) {
         run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, proxy, eo);

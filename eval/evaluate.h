@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,14 @@ class BatchPolicy : public rt::Policy {
   virtual std::vector<std::string> respond_batch(const std::vector<const rt::History*>& histories) = 0;
 };
 
+// A policy that makes independent copies of itself on shared weights (each with its own caches).
+// evaluate_policy() runs `workers` closed-loop episodes at once, one copy per worker thread.
+class ForkablePolicy {
+ public:
+  virtual ~ForkablePolicy() = default;
+  virtual std::unique_ptr<rt::Policy> fork() const = 0;
+};
+
 struct EvalOptions {
   std::string split = "heldout";
   std::vector<std::string> guidelines;  // subset by id; empty = the whole split
@@ -32,7 +41,12 @@ struct EvalOptions {
   int success_seeds = 10;               // closed-loop episodes per guideline (0 = skip)
   uint64_t first_seed = 90000;          // seeds first_seed.. (step-wise) and first_seed + 1000.. (closed loop)
   int max_episode_steps = 40;
-  int batch_size = 16;  // histories per batched call, and live closed-loop episodes (BatchPolicy only)
+  int batch_size = 16;  // step-wise histories per batched call (BatchPolicy)
+  // Closed loop: "parallel" = `workers` episodes at once on forks (ForkablePolicy; each step prefills only its
+  // new tokens); "lockstep" = batch_size live episodes answered by one batched call per round (BatchPolicy);
+  // a policy with neither runs one episode at a time.
+  std::string closed_loop = "parallel";
+  int workers = 2;
 };
 
 struct EvalRun {

@@ -76,6 +76,14 @@ Generator::Generator(CausalLM model, const Tokenizer* tokenizer, const nlohmann:
 Generator::~Generator() = default;
 
 std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt) {
+  return run(prompts, opt, false);
+}
+
+Generation Generator::generate_cached(const std::vector<int>& prompt, const GenerationOptions& opt) {
+  return run({prompt}, opt, true).at(0);
+}
+
+std::vector<Generation> Generator::run(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt, bool reuse) {
   c10::InferenceMode inference;
   const int B = static_cast<int>(prompts.size());
   const int V = static_cast<int>(model_->config().vocab_size);
@@ -118,9 +126,34 @@ std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>&
     for (size_t i = 0; i < prompts[b].size(); ++i) ids[b][off + i] = prompts[b][i];
     mask.narrow(0, b, 1).narrow(1, off, prompts[b].size()).fill_(true);
   }
-  KvCache cache = model_->new_cache(B, static_cast<int64_t>(P) + opt.max_new_tokens);
-  torch::Tensor hidden = model_->forward_cached(ids.to(dev), cache, padded ? mask.to(dev) : torch::Tensor());
-  torch::Tensor logits = model_->logits(hidden.select(1, static_cast<int64_t>(P) - 1));
+  KvCache local;
+  KvCache* cache_ptr = &local;
+  int64_t keep = 0;  // prompt tokens whose keys/values are reused from the prefix cache
+  const int64_t need = static_cast<int64_t>(P) + opt.max_new_tokens;
+  if (reuse) {
+    if (!prefix_cache_ || prefix_cache_->capacity < need) {
+      const int64_t cap = std::max<int64_t>(need + 1024, prefix_cache_ ? 2 * prefix_cache_->capacity : 0);
+      prefix_cache_ = std::make_unique<KvCache>(model_->new_cache(1, cap));
+      cached_tokens_.clear();
+    }
+    const std::vector<int>& p = prompts[0];
+    while (keep < static_cast<int64_t>(cached_tokens_.size()) && keep + 1 < static_cast<int64_t>(p.size()) &&
+           cached_tokens_[keep] == p[keep])
+      ++keep;
+    KvCache& c = *prefix_cache_;
+    c.length = keep;  // forget everything after the common prefix
+    c.key_valid.narrow(1, keep, c.capacity - keep).fill_(false);
+    c.next_pos.fill_(keep);
+    c.any_padding = false;
+    cache_ptr = prefix_cache_.get();
+    reused_tokens_ = keep;
+  } else {
+    local = model_->new_cache(B, need);
+  }
+  KvCache& cache = *cache_ptr;
+  const torch::Tensor fresh = ids.narrow(1, keep, static_cast<int64_t>(P) - keep);
+  torch::Tensor hidden = model_->forward_cached(fresh.to(dev), cache, padded ? mask.to(dev) : torch::Tensor());
+  torch::Tensor logits = model_->logits(hidden.select(1, static_cast<int64_t>(P) - keep - 1));
 
   std::vector<Generation> out(B);
   std::vector<RowState> rows(B);
@@ -210,6 +243,11 @@ std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>&
   }
   for (auto& g : out)
     if (g.finish_reason.empty()) g.finish_reason = "length";
+  if (reuse) {  // the cache now holds the prompt and every generated token that was fed back
+    cached_tokens_ = prompts[0];
+    cached_tokens_.insert(cached_tokens_.end(), out[0].tokens.begin(), out[0].tokens.end());
+    cached_tokens_.resize(static_cast<size_t>(std::min<int64_t>(cache.length, static_cast<int64_t>(cached_tokens_.size()))));
+  }
   return out;
 }
 

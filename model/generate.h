@@ -43,13 +43,25 @@ class Generator {
   ~Generator();
 
   std::vector<Generation> generate(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt);
+  // One prompt, keeping the KV cache of this prompt + its response for the next call: the longest common prefix
+  // of the next prompt with the cached tokens is not recomputed (an agent's prompt grows by appending the
+  // response and the observation, so each step prefills only its new tokens). Same output as generate({prompt}).
+  Generation generate_cached(const std::vector<int>& prompt, const GenerationOptions& opt);
+  // Tokens whose keys/values the cache of generate_cached() holds, and how many the last call reused.
+  const std::vector<int>& cached_tokens() const { return cached_tokens_; }
+  int64_t reused_tokens() const { return reused_tokens_; }
   const ToolCallGrammar* grammar() const { return grammar_.get(); }
 
  private:
+  std::vector<Generation> run(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt, bool reuse);
+
   CausalLM model_;
   const Tokenizer* tok_;
   std::unique_ptr<ToolCallGrammar> grammar_;
   nlohmann::json tools_;
+  std::unique_ptr<KvCache> prefix_cache_;
+  std::vector<int> cached_tokens_;
+  int64_t reused_tokens_ = 0;
 };
 
 }  // namespace russ::model

@@ -64,6 +64,37 @@ TEST(Generation, BatchedPromptsOfDifferentLengthsMatchOneAtATime) {
   }
 }
 
+TEST(Generation, PrefixCachedGenerationOfAGrowingConversationEqualsFreshGeneration) {
+  CausalLM m = random_model();
+  Generator cached(m, nullptr), fresh(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 6;
+  opt.eos_ids = {-1};
+  // An agent's prompts: each one is the previous prompt + its response + an observation; the third diverges
+  // inside the earlier response (a prompt that is not an extension), the fourth starts over.
+  std::vector<int> prompt = {5, 17, 3, 99, 42};
+  std::vector<std::vector<int>> prompts;
+  for (int turn = 0; turn < 3; ++turn) {
+    prompts.push_back(prompt);
+    const auto r = fresh.generate({prompt}, opt)[0];
+    prompt.insert(prompt.end(), r.tokens.begin(), r.tokens.end());
+    prompt.insert(prompt.end(), {7, 8, 9});
+  }
+  prompts.push_back({prompts[2].begin(), prompts[2].end() - 2});
+  prompts.back().push_back(11);
+  prompts.push_back({60, 61});
+  // Reused = the common prefix with prompt + response minus its last token (never fed back).
+  const std::vector<int64_t> expect_reuse = {0, 10, 19, 21, 0};
+  for (size_t i = 0; i < prompts.size(); ++i) {
+    const auto a = cached.generate_cached(prompts[i], opt);
+    const auto b = fresh.generate({prompts[i]}, opt)[0];
+    EXPECT_EQ(a.tokens, b.tokens) << "prompt " << i;
+    for (size_t t = 0; t < b.logprobs.size(); ++t) EXPECT_NEAR(a.logprobs[t], b.logprobs[t], 1e-4) << i << "/" << t;
+    EXPECT_EQ(cached.reused_tokens(), expect_reuse[i]) << "prompt " << i;
+  }
+  EXPECT_GT(cached.cached_tokens().size(), 2u);
+}
+
 TEST(Generation, LogProbsAreThoseOfTheTemperatureScaledPolicy) {
   CausalLM m = random_model();
   Generator gen(m, nullptr);

@@ -1,0 +1,5 @@
+# russ_pipeline: `russ pipeline` — dataset → base → SFT → PPO → evaluation → report over the module libraries,
+# with stage bookkeeping so a killed run picks up where it stopped. Links libtorch (through the trainer).
+add_library(russ_pipeline pipeline.cpp)
+target_include_directories(russ_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(russ_pipeline PUBLIC russ_trainer russ_eval russ_datasets russ_guidelines russ_runtime)

@@ -1,0 +1,341 @@
+// The one-command pipeline (see pipeline.h): stage bookkeeping, path wiring between the stage configs, report.
+#include "pipeline/pipeline.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iomanip>
+#include <sstream>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "datasets/builder.h"
+#include "eval/evaluate.h"
+#include "eval/model_policy.h"
+#include "eval/plots.h"
+#include "guidelines/handbook.h"
+#include "runtime/expert.h"
+#include "trainer/base.h"
+#include "trainer/ppo.h"
+#include "trainer/sft.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace russ {
+
+void read_config(ConfigReader& r, EvalStageConfig& c) {
+  r.accept("_comment");
+  r.one_of("split", c.split, {"heldout", "train", "all"});
+  r.optional("step_seeds", c.step_seeds);
+  r.optional("max_steps_per_guideline", c.max_steps_per_guideline);
+  r.optional("success_seeds", c.success_seeds);
+  int64_t first = static_cast<int64_t>(c.first_seed);
+  r.optional("first_seed", first);
+  c.first_seed = static_cast<uint64_t>(first);
+  r.optional("max_episode_steps", c.max_episode_steps);
+  r.optional("max_new_tokens", c.max_new_tokens);
+  r.optional("batch_size", c.batch_size);
+  r.one_of("closed_loop", c.closed_loop, {"parallel", "lockstep"});
+  r.optional("workers", c.workers);
+  r.optional("expert", c.expert);
+  if (c.workers < 1 || c.workers > 64) r.error("workers", "workers must be in [1, 64]");
+  if (first < 0) r.error("first_seed", "first_seed must be >= 0");
+  if (c.step_seeds < 0) r.error("step_seeds", "step_seeds must be >= 0");
+  if (c.success_seeds < 0) r.error("success_seeds", "success_seeds must be >= 0");
+  if (c.max_episode_steps < 1) r.error("max_episode_steps", "max_episode_steps must be >= 1");
+  if (c.max_new_tokens < 16) r.error("max_new_tokens", "max_new_tokens must be >= 16");
+  if (c.batch_size < 1 || c.batch_size > 256) r.error("batch_size", "batch_size must be in [1, 256]");
+}
+
+void read_config(ConfigReader& r, PipelineConfig& c) {
+  r.accept("_comment");
+  r.optional("out", c.out);
+  r.required("dataset", c.dataset);
+  r.optional("base_model", c.base_model);
+  r.optional("base_config", c.base_config);
+  r.required("sft", c.sft);
+  r.optional("ppo", c.ppo);
+  r.section("eval", c.eval);
+  if (c.base_model.empty() == c.base_config.empty())
+    r.error(c.base_model.empty() ? "base_config" : "base_model", "give exactly one of base_model and base_config",
+            "base_model: a base directory russ built (models/base); base_config: train one (configs/base.json)");
+  auto must_exist = [&](const std::string& key, const std::string& path) {
+    if (!path.empty() && !fs::exists(path)) r.error(key, "'" + path + "' does not exist", "paths are relative to the working directory");
+  };
+  must_exist("dataset", c.dataset);
+  must_exist("base_model", c.base_model);
+  must_exist("base_config", c.base_config);
+  must_exist("sft", c.sft);
+  must_exist("ppo", c.ppo);
+  if (!c.base_model.empty() && !fs::exists(c.base_model + "/tokenizer.model"))
+    r.error("base_model", "'" + c.base_model + "' has no tokenizer.model", "point at a model directory russ wrote");
+}
+
+json to_json(const PipelineConfig& c) {
+  const EvalStageConfig& e = c.eval;
+  return {{"out", c.out},
+          {"dataset", c.dataset},
+          {"base_model", c.base_model},
+          {"base_config", c.base_config},
+          {"sft", c.sft},
+          {"ppo", c.ppo},
+          {"eval",
+           {{"split", e.split}, {"step_seeds", e.step_seeds}, {"max_steps_per_guideline", e.max_steps_per_guideline},
+            {"success_seeds", e.success_seeds}, {"first_seed", e.first_seed}, {"max_episode_steps", e.max_episode_steps},
+            {"max_new_tokens", e.max_new_tokens}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
+            {"workers", e.workers}, {"expert", e.expert}}}};
+}
+
+namespace {
+
+// RUN/state.json: which stages have finished, with their wall time and a short summary.
+class StageState {
+ public:
+  explicit StageState(std::string path) : path_(std::move(path)) {
+    if (file_exists(path_)) {
+      state_ = json::parse(read_file(path_), nullptr, false);
+      if (state_.is_discarded() || !state_.is_object())
+        fail(Location{path_}, "state.json is not a JSON object", "delete it to rerun every stage");
+    }
+    if (!state_.contains("stages")) state_["stages"] = json::object();
+  }
+  bool done(const std::string& stage) const { return state_["stages"].contains(stage); }
+  void mark(const std::string& stage, json info) {
+    state_["stages"][stage] = std::move(info);
+    write_file_atomic(path_, state_.dump(2) + "\n");
+  }
+
+ private:
+  std::string path_;
+  json state_ = json::object();
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void copy_dir(const std::string& from, const std::string& to) {
+  const std::string tmp = to + ".tmp";
+  fs::remove_all(tmp);
+  fs::create_directories(fs::path(tmp).parent_path());
+  fs::copy(from, tmp, fs::copy_options::recursive);
+  fs::remove_all(to);
+  fs::rename(tmp, to);
+}
+
+bool has_checkpoint(const std::string& run_dir) { return !trainer::latest_checkpoint(run_dir).empty(); }
+
+json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string& model_dir, const ChatTemplateConfig& tmpl,
+                const std::string& metrics, const std::string& out_dir) {
+  EvalOptions eo;
+  eo.split = ec.split;
+  eo.step_seeds = ec.step_seeds;
+  eo.max_steps_per_guideline = ec.max_steps_per_guideline;
+  eo.success_seeds = ec.success_seeds;
+  eo.first_seed = ec.first_seed;
+  eo.max_episode_steps = ec.max_episode_steps;
+  eo.batch_size = ec.batch_size;
+  eo.closed_loop = ec.closed_loop;
+  eo.workers = ec.workers;
+  std::unique_ptr<rt::Policy> policy;
+  if (model_dir.empty()) {
+    policy = std::make_unique<rt::ExpertPolicy>();
+  } else {
+    ModelPolicyOptions mo;
+    mo.max_new_tokens = ec.max_new_tokens;
+    mo.chat_template = tmpl;
+    policy = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const EvalRun run = evaluate_policy(hb, *policy, eo);
+  const json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", ec.step_seeds},
+                      {"success_seeds", ec.success_seeds}, {"first_seed", ec.first_seed}, {"batch_size", ec.batch_size},
+                      {"closed_loop", ec.closed_loop}, {"workers", ec.workers}, {"wall_s", seconds_since(t0)}};
+  write_eval_outputs(run, out_dir, metrics, extra);
+  std::printf("%s", run.summary.markdown().c_str());
+  return {{"step_accuracy", run.summary.step_accuracy.value()}, {"success_rate", run.summary.success.value()},
+          {"validity", run.summary.validity.value()}};
+}
+
+std::string fmt3(double v) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(3) << v;
+  return o.str();
+}
+
+}  // namespace
+
+std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& opt) {
+  PipelineConfig cfg = cfg_in;
+  if (!opt.out.empty()) cfg.out = opt.out;
+  const std::string run = fs::absolute(cfg.out).lexically_normal().string();
+  make_dirs(run);
+  const json resolved = to_json(cfg);
+  if (file_exists(run + "/config.json")) {
+    json before = json::parse(read_file(run + "/config.json"), nullptr, false);
+    if (!before.is_discarded()) before["out"] = resolved["out"];
+    if (before != resolved)
+      fail(Location{run + "/config.json"}, "this run directory was started with a different pipeline config",
+           "use another --out, or delete the run directory to start again");
+  }
+  write_file_atomic(run + "/config.json", resolved.dump(2) + "\n");
+  StageState state(run + "/state.json");
+  const Handbook hb = Handbook::load(opt.handbook_dir);
+
+  auto stage = [&](const std::string& name, const std::function<json()>& body) {
+    if (state.done(name)) {
+      std::printf("pipeline: %s done already, skipped\n", name.c_str());
+      return;
+    }
+    std::printf("\npipeline: === %s ===\n", name.c_str());
+    std::fflush(stdout);
+    const auto t0 = std::chrono::steady_clock::now();
+    json info = body();
+    info["wall_s"] = seconds_since(t0);
+    state.mark(name, info);
+    std::printf("pipeline: %s finished in %.1f s\n", name.c_str(), info["wall_s"].get<double>());
+  };
+
+  // 1. Dataset: expert traces over the training guidelines.
+  const std::string data = run + "/dataset";
+  stage("dataset", [&] {
+    const DatasetConfig dc = load_config<DatasetConfig>(cfg.dataset);
+    const DatasetReport rep = build_dataset(hb, dc, data);
+    return json{{"episodes", rep.episodes}, {"train_records", rep.train_records}, {"val_records", rep.val_records}};
+  });
+
+  // 2. Base: the committed base copied in, or tokenizer + from-scratch training on the synthetic corpus.
+  const std::string base_model = run + "/base/model";
+  stage("base", [&] {
+    if (!cfg.base_model.empty()) {
+      copy_dir(cfg.base_model, base_model);
+      return json{{"from", fs::absolute(cfg.base_model).lexically_normal().string()}};
+    }
+    trainer::BaseConfig bc = load_config<trainer::BaseConfig>(cfg.base_config);
+    bc.trace_data = data + "/train.jsonl";
+    trainer::TrainOptions to;
+    to.out_dir = run + "/base";
+    to.resume = has_checkpoint(to.out_dir) && file_exists(to.out_dir + "/sft.json");
+    const trainer::SftConfig sc = to.resume ? trainer::load_sft_config(to.out_dir + "/sft.json")
+                                            : trainer::prepare_base(bc, opt.handbook_dir, to.out_dir);
+    const trainer::TrainResult r = trainer::train_sft(sc, to);
+    return json{{"from", "trained"}, {"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}};
+  });
+
+  // 3. SFT with LoRA on the traces.
+  trainer::SftConfig sft = trainer::load_sft_config(cfg.sft);
+  sft.base_model = base_model;
+  sft.init_config.clear();
+  sft.tokenizer.clear();
+  sft.train_data = data + "/train.jsonl";
+  sft.val_data = data + "/val.jsonl";
+  const std::string sft_dir = run + "/sft";
+  stage("sft", [&] {
+    trainer::TrainOptions to;
+    to.out_dir = sft_dir;
+    to.resume = has_checkpoint(sft_dir);
+    const trainer::TrainResult r = trainer::train_sft(sft, to);
+    return json{{"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}, {"tokens_per_s", r.tokens_per_s}};
+  });
+
+  // 4. PPO with a fresh LoRA on the SFT model merged into the base.
+  const std::string ppo_dir = run + "/ppo";
+  if (!cfg.ppo.empty()) {
+    stage("ppo", [&] {
+      trainer::PpoConfig pc = trainer::load_ppo_config(cfg.ppo);
+      pc.policy_model = sft_dir + "/model";
+      pc.train_data = data + "/train.jsonl";
+      if (!pc.val_data.empty()) pc.val_data = data + "/val.jsonl";
+      trainer::PpoOptions po;
+      po.out_dir = ppo_dir;
+      po.handbook_dir = opt.handbook_dir;
+      po.resume = has_checkpoint(ppo_dir);
+      const trainer::PpoResult r = trainer::train_ppo(pc, po);
+      json scores = r.scores;
+      return json{{"steps", r.steps}, {"scores", scores}, {"eval_score", r.eval_score},
+                  {"rollout_tokens_per_s", r.rollout_tokens_per_s}, {"step_s", r.step_s}};
+    });
+  }
+
+  // 5. Evaluation on the held-out split: base, SFT, SFT+PPO, and the expert as the ceiling.
+  stage("eval_base", [&] { return eval_stage(hb, cfg.eval, base_model, sft.chat_template, "", run + "/eval/base"); });
+  stage("eval_sft", [&] {
+    return eval_stage(hb, cfg.eval, sft_dir + "/model", sft.chat_template, sft_dir + "/metrics.jsonl", run + "/eval/sft");
+  });
+  if (!cfg.ppo.empty())
+    stage("eval_ppo", [&] {
+      return eval_stage(hb, cfg.eval, ppo_dir + "/model", sft.chat_template, ppo_dir + "/metrics.jsonl", run + "/eval/ppo");
+    });
+  if (cfg.eval.expert)
+    stage("eval_expert", [&] { return eval_stage(hb, cfg.eval, "", sft.chat_template, "", run + "/eval/expert"); });
+
+  // 6. Report (always rewritten).
+  const std::string report = write_pipeline_report(run);
+  std::printf("\npipeline: report %s\n", report.c_str());
+  return run;
+}
+
+std::string write_pipeline_report(const std::string& run) {
+  std::ostringstream md;
+  md << "# russ pipeline report\n\nRun directory: `" << run << "`\n\n";
+  md << "## Held-out guidelines (the paper's Table 1 with our rows)\n\n";
+  md << "| model | step-wise accuracy | overall success rate | output validity | steps / episodes |\n";
+  md << "|---|---|---|---|---|\n";
+  md << "| paper: Qwen3 base | 0.651 | 0.538 | — | — |\n";
+  md << "| paper: after fine-tuning (SFT + PPO) | 0.897 | 0.923 | — | — |\n";
+  const std::vector<std::pair<std::string, std::string>> rows = {
+      {"base", "russ: base (embedded default)"}, {"sft", "russ: SFT (LoRA r16)"},
+      {"ppo", "russ: SFT + PPO (LoRA r8)"}, {"expert", "russ: expert policy (ceiling)"}};
+  for (const auto& [name, label] : rows) {
+    const std::string f = run + "/eval/" + name + "/eval.json";
+    if (!file_exists(f)) continue;
+    const json j = json::parse(read_file(f), nullptr, false);
+    if (j.is_discarded()) continue;
+    auto cell = [&](const char* key) {
+      const json& iv = j["intervals"][key];
+      return fmt3(j.value(key, 0.0)) + " [" + fmt3(iv[0].get<double>()) + ", " + fmt3(iv[1].get<double>()) + "]";
+    };
+    md << "| " << label << " | " << cell("step_accuracy") << " | " << cell("success_rate") << " | " << cell("validity")
+       << " | " << j.value("n_steps", 0) << " / " << j.value("n_episodes", 0) << " |\n";
+  }
+  md << "\nIntervals: Wilson 95 %. Step-wise accuracy is teacher-forced on expert histories; success is closed loop "
+        "(the model drives the simulator, success = the target organ visualised, ground truth).\n";
+
+  // Stage wall times.
+  if (file_exists(run + "/state.json")) {
+    const json st = json::parse(read_file(run + "/state.json"), nullptr, false);
+    if (!st.is_discarded() && st.contains("stages")) {
+      md << "\n## Stages\n\n| stage | wall time (s) | summary |\n|---|---|---|\n";
+      double total = 0;
+      for (const auto& [name, info] : st["stages"].items()) {
+        json rest = info;
+        rest.erase("wall_s");
+        if (rest.contains("scores") && rest["scores"].size() > 8) rest["scores"] = "(" + std::to_string(rest["scores"].size()) + " values, see ppo/metrics.jsonl)";
+        const double w = info.value("wall_s", 0.0);
+        total += w;
+        md << "| " << name << " | " << fmt3(w) << " | `" << rest.dump() << "` |\n";
+      }
+      md << "| total | " << fmt3(total) << " | |\n";
+    }
+  }
+
+  // Training curves.
+  md << "\n## Training curves\n\n";
+  for (const auto& [dir, keys] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"sft", {"loss", "val_loss"}}, {"ppo", {"objective/scores", "objective/kl"}}}) {
+    const std::string m = run + "/" + dir + "/metrics.jsonl";
+    if (!file_exists(m)) continue;
+    for (const auto& p : plot_metrics_jsonl(m, run, keys, dir + "_"))
+      md << "![" << fs::path(p).stem().string() << "](" << fs::relative(p, run).string() << ")\n";
+  }
+  for (const auto& [name, label] : rows)
+    if (file_exists(run + "/eval/" + name + "/confusion.png"))
+      md << "\n" << label << " — tool confusion matrix: ![confusion](eval/" << name << "/confusion.png)\n";
+  const std::string path = run + "/report.md";
+  write_file_atomic(path, md.str());
+  return path;
+}
+
+}  // namespace russ

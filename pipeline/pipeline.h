@@ -1,0 +1,66 @@
+// run_pipeline(): the whole method behind one command — dataset → base → SFT → PPO → evaluation (base, SFT,
+// SFT+PPO and the expert as the ceiling) → report — over the module libraries, resumable after a kill.
+//
+// Each stage writes into the run directory and is recorded in RUN/state.json only once it has finished, so a
+// restarted pipeline skips finished stages and resumes a killed training stage from its newest checkpoint.
+// The resolved pipeline config is RUN/config.json; a restart with a different config is refused. Stage
+// configs are the usual files (configs/dataset.json, configs/sft.json, ...); the pipeline fills in their
+// data and model paths and saves the resolved copies next to the stage outputs.
+//
+// Run directory:
+//   config.json state.json report.md
+//   dataset/        train.jsonl val.jsonl stats.json manifest.json            (russ dataset build)
+//   base/model/     HF layout: the committed base copied in, or trained here  (russ train base)
+//   sft/            adapter/ model/ metrics.jsonl checkpoints/ config.json    (russ train sft)
+//   ppo/            adapter/ model/ value_head.safetensors metrics.jsonl ...  (russ train ppo)
+//   eval/<name>/    eval.json eval.md steps.csv episodes.jsonl *.png          (russ eval), name ∈ base sft ppo expert
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "common/config.h"
+
+namespace russ {
+
+struct EvalStageConfig {
+  std::string split = "heldout";
+  int step_seeds = 2;               // expert episodes per guideline for step-wise accuracy
+  int max_steps_per_guideline = 0;  // 0 = every step
+  int success_seeds = 10;           // closed-loop episodes per guideline (paper: >= 10)
+  uint64_t first_seed = 90000;
+  int max_episode_steps = 30;
+  int max_new_tokens = 200;
+  int batch_size = 16;               // step-wise prompts per batched generation
+  std::string closed_loop = "parallel";  // see EvalOptions
+  int workers = 2;
+  bool expert = true;               // also evaluate the expert (the ceiling)
+};
+void read_config(ConfigReader& r, EvalStageConfig& c);
+
+struct PipelineConfig {
+  std::string out = "runs/default";
+  std::string dataset;      // DatasetConfig JSON
+  std::string base_model;   // HF directory of a base russ built earlier (copied in); "" = train from base_config
+  std::string base_config;  // BaseConfig JSON (used when base_model is "")
+  std::string sft;          // SftConfig JSON; base_model / train_data / val_data are filled in
+  std::string ppo;          // PpoConfig JSON; policy_model / train_data / val_data are filled in; "" = no PPO
+  EvalStageConfig eval;
+};
+void read_config(ConfigReader& r, PipelineConfig& c);
+nlohmann::json to_json(const PipelineConfig& c);
+
+struct PipelineOptions {
+  std::string out;           // overrides the config's out when not ""
+  std::string handbook_dir;  // the handbook every stage uses
+};
+
+// Runs (or resumes) every stage; returns the run directory.
+std::string run_pipeline(const PipelineConfig& cfg, const PipelineOptions& opt);
+
+// RUN/report.md from whatever eval/*/eval.json and stage records exist (also `russ pipeline report`).
+std::string write_pipeline_report(const std::string& run_dir);
+
+}  // namespace russ

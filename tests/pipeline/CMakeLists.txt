@@ -1,0 +1,1 @@
+russ_add_test(pipeline SOURCES pipeline_test.cpp LIBS russ_pipeline)
