@@ -1,10 +1,12 @@
 # russ_trainer: the SFT loop (LoRA or full training) over packed trace episodes — typed config, AdamW with
-# warmup + cosine, accumulation, clipping, validation, metrics JSONL, atomic checkpoints with exact resume.
+# warmup + cosine, accumulation, clipping, validation, metrics JSONL, atomic checkpoints with exact resume; data
+# parallel over c10d Gloo (distributed.cpp).
 add_library(russ_trainer
   sft_config.cpp
   packing.cpp
   sft.cpp
   base.cpp
+  distributed.cpp
 )
 target_include_directories(russ_trainer PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(russ_trainer PUBLIC russ_model russ_datasets russ_guidelines russ_common)

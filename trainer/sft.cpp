@@ -6,7 +6,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
+
+#include <time.h>
 
 #include <ATen/core/Generator.h>
 #include <ATen/CPUGeneratorImpl.h>
@@ -17,6 +20,7 @@
 #include "common/text.h"
 #include "model/checkpoint.h"
 #include "model/runtime.h"
+#include "trainer/distributed.h"
 #include "trainer/packing.h"
 
 namespace russ::trainer {
@@ -152,18 +156,19 @@ size_t loss_tokens(const std::vector<PackedEpisode>& data, const std::vector<std
   return n;
 }
 
-// Mean assistant-token loss over the validation episodes (one at a time, no autograd).
-double validation_loss(model::CausalLM& net, const std::vector<PackedEpisode>& val, bool bf16) {
+// Mean assistant-token loss over the validation episodes (one at a time, no autograd); with several ranks each
+// takes every world_size-th episode and the sums are all-reduced.
+double validation_loss(model::CausalLM& net, const std::vector<PackedEpisode>& val, bool bf16, ProcessGroup& group) {
   torch::NoGradGuard no_grad;
   net->eval();
-  double sum = 0;
-  size_t n = 0;
-  for (size_t i = 0; i < val.size(); ++i) {
+  double sum = 0, n = 0;
+  for (size_t i = group.rank(); i < val.size(); i += group.world_size()) {
     sum += batch_loss_sum(net, val, {i}, bf16).first.item<double>();
-    n += val[i].loss_tokens();
+    n += static_cast<double>(val[i].loss_tokens());
   }
   net->train();
-  return n ? sum / static_cast<double>(n) : 0.0;
+  const std::vector<double> total = group.all_reduce_sum({sum, n});
+  return total[1] > 0 ? total[0] / total[1] : 0.0;
 }
 
 // ---- metrics -------------------------------------------------------------------------------------------
@@ -280,6 +285,12 @@ TrainerState restore_checkpoint(const std::string& dir, const std::vector<torch:
 
 bool finite(double x) { return std::isfinite(x); }
 
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
+}
+
 }  // namespace
 
 double lr_at(const SftConfig& cfg, int step) {
@@ -304,8 +315,12 @@ std::string latest_checkpoint(const std::string& run_dir) {
 
 TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
   if (opt.out_dir.empty()) fail("train_sft needs an output directory");
+  // Data parallel (trainer/distributed.h): the ranks torchrun's variables describe (none: one process). Every
+  // rank runs this same loop on the same global steps; rank 0 alone writes the run directory.
+  ProcessGroup group(dist_env_from_environment());
+  const bool main_rank = group.is_main();
   make_dirs(opt.out_dir);
-  write_file_atomic(opt.out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
+  if (main_rank) write_file_atomic(opt.out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
   torch::manual_seed(cfg.seed);
 
   // Model and data.
@@ -328,16 +343,26 @@ TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
     if (ckpt.empty()) fail(Location{opt.out_dir}, "no checkpoint to resume from", "start the run without --resume");
     st = restore_checkpoint(ckpt, params, optim);
   }
+  if (group.broadcast_from_main(st.step) != st.step)
+    fail(Location{opt.out_dir}, "rank " + std::to_string(group.rank()) + " resumed at step " + std::to_string(st.step) +
+                                    ", rank 0 at another", "all ranks must see the same run directory");
+  {
+    std::vector<torch::Tensor> start(params.begin(), params.end());
+    group.broadcast_from_main(start);  // every rank starts from rank 0's weights
+  }
   std::vector<size_t> order = epoch_order(train.size(), cfg.seed, st.pos.epoch);
-  MetricsLog metrics(opt.out_dir + "/metrics.jsonl", st.step);
-  ProgressBar bar("sft", cfg.max_steps);
+  std::optional<MetricsLog> metrics;  // rank 0 only
+  if (main_rank) metrics.emplace(opt.out_dir + "/metrics.jsonl", st.step);
+  std::optional<ProgressBar> bar;
+  if (main_rank) bar.emplace("sft", cfg.max_steps);
   const auto t0 = std::chrono::steady_clock::now();
+  const double cpu0 = process_cpu_seconds();
   int64_t tokens_seen = 0;
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   auto validate = [&] {
     if (val.empty()) return;
-    st.val_loss = validation_loss(net, val, cfg.bf16_autocast);
-    metrics.write({{"step", st.step}, {"val_loss", st.val_loss}});
+    st.val_loss = validation_loss(net, val, cfg.bf16_autocast, group);
+    if (metrics) metrics->write({{"step", st.step}, {"val_loss", st.val_loss}});
   };
 
   // The loop: step, log, validate, checkpoint.
@@ -347,14 +372,26 @@ TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
     const auto batches = next_step_batches(cfg, train.size(), st.pos, order);
     const double n_targets = static_cast<double>(std::max<size_t>(1, loss_tokens(train, batches)));
     optim.zero_grad();
-    double loss = 0;
-    for (const auto& mb : batches) {
-      auto [sum, tokens] = batch_loss_sum(net, train, mb, cfg.bf16_autocast);
-      const torch::Tensor l = sum / n_targets;  // token-weighted mean over the whole accumulated step
+    double loss = 0, step_tokens = 0;
+    for (size_t i = group.rank(); i < batches.size(); i += group.world_size()) {  // this rank's share of the step
+      auto [sum, tokens] = batch_loss_sum(net, train, batches[i], cfg.bf16_autocast);
+      const torch::Tensor l = sum / n_targets;  // token-weighted mean over the whole accumulated (global) step
       l.backward();
       loss += l.item<double>();
-      tokens_seen += tokens;
+      step_tokens += static_cast<double>(tokens);
     }
+    if (group.active()) {  // the sums over the ranks are the one-process step: same gradients, same loss
+      std::vector<torch::Tensor> grads;
+      for (const auto& p : params) {
+        if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+        grads.push_back(p.grad());
+      }
+      group.all_reduce_sum(grads);
+      const std::vector<double> totals = group.all_reduce_sum({loss, step_tokens});
+      loss = totals[0];
+      step_tokens = totals[1];
+    }
+    tokens_seen += static_cast<int64_t>(step_tokens);
     if (!finite(loss))
       fail("training loss is " + std::to_string(loss) + " at step " + std::to_string(st.step + 1),
            "lower lr, keep grad_clip on, or resume from the last checkpoint");
@@ -367,13 +404,13 @@ TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
     ++st.step;
     st.last_loss = loss;
 
-    if (st.step % cfg.log_every == 0 || st.step == cfg.max_steps)
-      metrics.write({{"step", st.step}, {"loss", loss}, {"lr", lr}, {"grad_norm", grad_norm},
+    if (metrics && (st.step % cfg.log_every == 0 || st.step == cfg.max_steps))
+      metrics->write({{"step", st.step}, {"loss", loss}, {"lr", lr}, {"grad_norm", grad_norm},
                      {"tokens_per_s", tokens_seen / std::max(1e-9, elapsed())}, {"elapsed_s", elapsed()},
                      {"epoch", st.pos.epoch}});
     if (cfg.eval_every > 0 && st.step % cfg.eval_every == 0 && st.step < cfg.max_steps) validate();
-    bar.update(st.step, "loss " + text::fmt_num(loss, 4) + " lr " + text::fmt_num(lr, 3));
-    if (cfg.checkpoint_every > 0 && st.step % cfg.checkpoint_every == 0 && st.step < cfg.max_steps)
+    if (bar) bar->update(st.step, "loss " + text::fmt_num(loss, 4) + " lr " + text::fmt_num(lr, 3));
+    if (main_rank && cfg.checkpoint_every > 0 && st.step % cfg.checkpoint_every == 0 && st.step < cfg.max_steps)
       save_checkpoint(opt.out_dir, cfg, st, net, params, optim, tok);
     if (opt.stop_after_step > 0 && st.step == opt.stop_after_step && st.step < cfg.max_steps) {
       result.stopped_early = true;
@@ -384,17 +421,18 @@ TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
   // Save.
   if (!result.stopped_early) {
     validate();
-    save_checkpoint(opt.out_dir, cfg, st, net, params, optim, tok);
+    if (main_rank) save_checkpoint(opt.out_dir, cfg, st, net, params, optim, tok);
     if (opt.save_final) {
-      save_model_files(net, cfg, tok, opt.out_dir, /*merged_model=*/true);
+      if (main_rank) save_model_files(net, cfg, tok, opt.out_dir, /*merged_model=*/true);
       result.model_dir = opt.out_dir + "/model";
     }
   }
-  bar.finish("loss " + text::fmt_num(st.last_loss, 4));
+  if (bar) bar->finish("loss " + text::fmt_num(st.last_loss, 4));
   result.steps = st.step;
   result.last_loss = st.last_loss;
   result.val_loss = st.val_loss;
   result.wall_s = elapsed();
+  result.cpu_s = process_cpu_seconds() - cpu0;
   result.tokens_per_s = tokens_seen / std::max(1e-9, result.wall_s);
   return result;
 }

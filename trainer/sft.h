@@ -5,6 +5,11 @@
 // gradient accumulation and clipping; NaN/inf stops the run with a message. Checkpoints hold everything an
 // exact resume needs (trainable weights, optimizer, scheduler step, RNG, data position) and are written to a
 // temporary directory renamed into place, so a kill at any moment loses at most the work since the last one.
+// Data parallel: under torchrun (or RANK/WORLD_SIZE/MASTER_ADDR/MASTER_PORT set by hand, trainer/distributed.h)
+// each rank takes every world_size-th micro-batch of the same global step and the gradients, losses and token
+// counts are summed over the ranks, so N processes train exactly as one does with the same global batch
+// (LoRA dropout > 0 draws other masks); rank 0 alone writes metrics, checkpoints, the progress bar and the
+// final model; all ranks resume from the newest checkpoint.
 //
 // Run directory:
 //   config.json              resolved SftConfig
@@ -34,7 +39,8 @@ struct TrainResult {
   double last_loss = 0;        // training loss of the last step
   double val_loss = -1;        // last validation loss (-1: none)
   double wall_s = 0;           // this process's training time
-  double tokens_per_s = 0;     // sequence tokens (prompt + target) processed per second in this process
+  double cpu_s = 0;            // CPU seconds of this process (all its threads) over the same span
+  double tokens_per_s = 0;     // sequence tokens (prompt + target) processed per second, all ranks together
   size_t train_episodes = 0, val_episodes = 0, truncated_episodes = 0;
   std::string model_dir;       // final model directory ("" when not saved)
 };

@@ -1,9 +1,20 @@
 // SFT trainer tests on a tiny model and synthetic tool-use episodes: packing equals the runtime's
 // tokenization with loss exactly on the assistant turns, strict config, schedule shape, the loss falls, and a
-// run stopped after step k and resumed from its checkpoint reproduces the uninterrupted run.
+// run stopped after step k and resumed from its checkpoint reproduces the uninterrupted run; two processes
+// (data parallel over Gloo) train exactly as one with the same global batch.
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -16,6 +27,7 @@
 #include "model/runtime.h"
 #include "model/tokenizer.h"
 #include "trainer/base.h"
+#include "trainer/distributed.h"
 #include "trainer/packing.h"
 #include "trainer/sft.h"
 
@@ -252,16 +264,16 @@ RunTrace trace_of(const std::string& dir) {
   return t;
 }
 
-void expect_same_run(const RunTrace& a, const RunTrace& b) {
+void expect_same_run(const RunTrace& a, const RunTrace& b, double tol = 1e-6) {
   ASSERT_EQ(a.adapter.size(), b.adapter.size());
   for (size_t i = 0; i < a.adapter.size(); ++i)
-    EXPECT_LE((a.adapter[i] - b.adapter[i]).abs().max().item<double>(), 1e-6) << "tensor " << i;
+    EXPECT_LE((a.adapter[i] - b.adapter[i]).abs().max().item<double>(), tol) << "tensor " << i;
   ASSERT_EQ(a.metrics.size(), b.metrics.size());
   for (size_t i = 0; i < a.metrics.size(); ++i) {
     for (const char* k : {"step", "loss", "lr", "grad_norm", "val_loss"}) {
       if (!a.metrics[i].contains(k)) continue;
       ASSERT_TRUE(b.metrics[i].contains(k)) << k;
-      EXPECT_NEAR(a.metrics[i][k].get<double>(), b.metrics[i][k].get<double>(), 1e-6) << "line " << i << " " << k;
+      EXPECT_NEAR(a.metrics[i][k].get<double>(), b.metrics[i][k].get<double>(), tol) << "line " << i << " " << k;
     }
   }
 }
@@ -290,6 +302,116 @@ TEST(Sft, ResumeAfterStopAtAStepReproducesTheUninterruptedRun) {
     EXPECT_EQ(resumed.steps, 6);
     expect_same_run(trace_of(full.out_dir), trace_of(part.out_dir));
   }
+}
+
+// A TCP port nobody listens on right now (the kernel's pick for port 0).
+int free_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  a.sin_port = 0;
+  socklen_t len = sizeof a;
+  if (fd < 0 || ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) != 0)
+    throw std::runtime_error("no free port");
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+// Runs trainer_dp_worker as `world` ranks on one free port (the variables torchrun sets) and waits for all;
+// each rank's output goes to log_dir/rank-N.log. Returns false (after killing the ranks) past the deadline or
+// when a rank fails.
+bool run_ranks(int world, const std::string& config, const std::string& out, const std::string& log_dir,
+               int stop_after, bool resume) {
+  const int port = free_port();
+  std::vector<pid_t> pids;
+  for (int rank = 0; rank < world; ++rank) {
+    // Everything the child needs is built before fork(): between fork and exec it only opens, dups and execs.
+    std::vector<std::string> env;
+    for (char** e = environ; *e; ++e) {
+      const std::string kv = *e;
+      bool ours = false;
+      for (const char* v : {"RANK=", "LOCAL_RANK=", "WORLD_SIZE=", "MASTER_ADDR=", "MASTER_PORT=", "TORCHELASTIC_"})
+        ours = ours || text::starts_with(kv, v);
+      if (!ours) env.push_back(kv);
+    }
+    for (const std::string& kv : {"RANK=" + std::to_string(rank), "LOCAL_RANK=" + std::to_string(rank),
+                                  "WORLD_SIZE=" + std::to_string(world), std::string("MASTER_ADDR=127.0.0.1"),
+                                  "MASTER_PORT=" + std::to_string(port)})
+      env.push_back(kv);
+    std::vector<std::string> args = {RUSS_DP_WORKER, config, out, std::to_string(stop_after), resume ? "resume" : "fresh"};
+    std::vector<char*> argv, envp;
+    for (auto& a : args) argv.push_back(a.data());
+    for (auto& kv : env) envp.push_back(kv.data());
+    argv.push_back(nullptr);
+    envp.push_back(nullptr);
+    const std::string log = log_dir + "/rank-" + std::to_string(rank) + ".log";
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      if (fd < 0 || ::dup2(fd, 1) < 0 || ::dup2(fd, 2) < 0) ::_exit(3);
+      ::execve(argv[0], argv.data(), envp.data());
+      ::_exit(4);
+    }
+    pids.push_back(pid);
+  }
+  bool ok = true;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
+  for (pid_t pid : pids) {
+    int status = 0;
+    while (::waitpid(pid, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        for (pid_t p : pids) ::kill(p, SIGKILL);
+        ::waitpid(pid, &status, 0);
+        status = -1;
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ok = ok && status == 0;
+  }
+  for (int rank = 0; rank < world && !ok; ++rank)
+    std::cerr << "rank " << rank << ":\n" << read_file(log_dir + "/rank-" + std::to_string(rank) + ".log");
+  return ok;
+}
+
+TEST(DataParallel, TwoProcessesTrainExactlyAsOneWithTheSameGlobalBatchAndResumeTogether) {
+  for (const char* v : {"RANK", "WORLD_SIZE"}) ASSERT_EQ(std::getenv(v), nullptr) << v << " is set for the test";
+  SftConfig c = tiny_config();
+  c.grad_accum = 3;  // rank 0 takes micro-batches 0 and 2, rank 1 takes 1: uneven shares still sum to the step
+  c.weight_decay = 0.01;
+  const std::string dir = temp_dir("dp");
+  const std::string config = dir + "/config.json";
+  write_file_atomic(config, to_json(c).dump(2));
+
+  TrainOptions one;
+  one.out_dir = dir + "/one";
+  one.save_final = false;
+  train_sft(load_sft_config(config), one);
+  const RunTrace reference = trace_of(one.out_dir);
+
+  ASSERT_TRUE(run_ranks(2, config, dir + "/two", dir, 0, false));
+  expect_same_run(reference, trace_of(dir + "/two"), 1e-5);  // rank 1 wrote no metrics lines of its own
+
+  // Two ranks killed after step 4 (checkpoint at 3) and resumed by two ranks: still the one-process run.
+  ASSERT_TRUE(run_ranks(2, config, dir + "/two_resumed", dir, 4, false));
+  EXPECT_EQ(fs::path(latest_checkpoint(dir + "/two_resumed")).filename().string(), "step-000003");
+  ASSERT_TRUE(run_ranks(2, config, dir + "/two_resumed", dir, 0, true));
+  expect_same_run(reference, trace_of(dir + "/two_resumed"), 1e-5);
+}
+
+TEST(DataParallel, RankWithoutWorldSizeIsAnError) {
+  ::setenv("RANK", "0", 1);
+  EXPECT_THROW(dist_env_from_environment(), Error);
+  ::setenv("WORLD_SIZE", "1", 1);
+  const DistEnv e = dist_env_from_environment();  // world size 1: one process, no communication
+  EXPECT_EQ(e.world_size, 1);
+  ProcessGroup g(e);
+  EXPECT_FALSE(g.active());
+  EXPECT_EQ(g.all_reduce_sum(std::vector<double>{2.5})[0], 2.5);
+  ::unsetenv("RANK");
+  ::unsetenv("WORLD_SIZE");
 }
 
 TEST(Sft, ResumeWithoutCheckpointIsAnError) {
