@@ -1,6 +1,7 @@
 // Qwen3/Llama decoder forward (HF modeling_qwen3.py semantics), LoRA linear layers and the KV-cache path.
 #include "model/transformer.h"
 
+#include <atomic>
 #include <cmath>
 
 #include <ATen/CPUGeneratorImpl.h>
@@ -245,6 +246,11 @@ torch::Tensor apply_rope(const torch::Tensor& x, const torch::Tensor& cos, const
   return out;
 }
 
+std::atomic<int64_t>& chunk_elements() {
+  static std::atomic<int64_t> n{int64_t(4) << 20};
+  return n;
+}
+
 torch::Tensor attention(AttentionImpl& a, const ModelConfig& c, const torch::Tensor& h, const torch::Tensor& cos,
                         const torch::Tensor& sin_half, const torch::Tensor& mask, KvCache* cache, size_t layer) {
   const int64_t B = h.size(0), L = h.size(1), H = c.num_attention_heads, KV = c.num_key_value_heads, D = c.head_dim;
@@ -275,19 +281,45 @@ torch::Tensor attention(AttentionImpl& a, const ModelConfig& c, const torch::Ten
     k = cache->k[layer].narrow(2, 0, cache->length + L);
     v = cache->v[layer].narrow(2, 0, cache->length + L);
   }
-  const int64_t S = k.size(2);
+  const int64_t S = k.size(2), past = S - L;
   // GQA without repeating K/V: query head h uses kv head h / G, so group the G query heads of a kv head as rows.
-  const torch::Tensor qg = (q * (1.0 / std::sqrt(double(D)))).reshape({B, KV, G * L, D});
-  torch::Tensor scores = torch::matmul(qg, k.transpose(2, 3));  // [B, KV, G*L, S]
-  if (mask.defined()) scores = scores.view({B, KV, G, L, S}).add_(mask.unsqueeze(1)).view({B, KV, G * L, S});
-  const torch::Tensor probs = scores.scalar_type() == torch::kFloat32
-                                  ? torch::softmax(scores, -1)
-                                  : torch::softmax(scores, -1, torch::kFloat32).to(scores.scalar_type());
-  const torch::Tensor out = torch::matmul(probs, v).view({B, H, L, D}).transpose(1, 2).reshape({B, L, H * D});
+  // Long inputs go in query chunks: each chunk sees only the keys up to its last query (causal: the rest are
+  // masked anyway, so the result is the same and about half the work is skipped), and every score buffer stays
+  // below glibc's largest mmap threshold (32 MiB), so the heap reuses it instead of faulting fresh pages per
+  // step (measured: docs/performance.md "Attention chunks").
+  const torch::Tensor qs = (q * (1.0 / std::sqrt(double(D)))).contiguous();  // [B, H, L, D]
+  const int64_t budget = attention_chunk_elements();          // score elements per chunk (16 MiB in fp32)
+  const int64_t chunk = std::max<int64_t>(32, budget / std::max<int64_t>(1, B * H * S));
+  auto attend = [&](int64_t q0, int64_t n) {  // queries [q0, q0 + n) → [B, KV, G, n, D]
+    const int64_t keys = mask.defined() ? std::min(S, past + q0 + n) : S;
+    const torch::Tensor qg = qs.view({B, KV, G, L, D}).narrow(3, q0, n).reshape({B, KV, G * n, D});
+    const torch::Tensor kk = k.narrow(2, 0, keys), vv = v.narrow(2, 0, keys);
+    torch::Tensor scores = torch::matmul(qg, kk.transpose(2, 3));  // [B, KV, G*n, keys]
+    if (mask.defined())
+      scores = scores.view({B, KV, G, n, keys})
+                   .add_(mask.narrow(2, q0, n).narrow(3, 0, keys).unsqueeze(1))
+                   .view({B, KV, G * n, keys});
+    const torch::Tensor probs = scores.scalar_type() == torch::kFloat32
+                                    ? torch::softmax(scores, -1)
+                                    : torch::softmax(scores, -1, torch::kFloat32).to(scores.scalar_type());
+    return torch::matmul(probs, vv).view({B, KV, G, n, D});
+  };
+  torch::Tensor o;
+  if (L <= chunk) {
+    o = attend(0, L);
+  } else {
+    std::vector<torch::Tensor> parts;
+    for (int64_t q0 = 0; q0 < L; q0 += chunk) parts.push_back(attend(q0, std::min(chunk, L - q0)));
+    o = torch::cat(parts, 3);
+  }
+  const torch::Tensor out = o.view({B, H, L, D}).transpose(1, 2).reshape({B, L, H * D});
   return a.o_proj->forward(out);
 }
 
 }  // namespace
+
+int64_t attention_chunk_elements() { return chunk_elements().load(); }
+void set_attention_chunk_elements(int64_t n) { chunk_elements() = std::max<int64_t>(1, n); }
 
 CausalLMImpl::CausalLMImpl(const ModelConfig& cfg, const torch::TensorOptions& opts) : cfg_(cfg) {
   validate_model_config(cfg_, "<model config>");

@@ -69,6 +69,11 @@ struct KvCache {
   bool any_padding = false;
 };
 
+// Attention over long inputs runs in query chunks of at most this many score elements (batch × heads × queries ×
+// keys; default 4 Mi = 16 MiB in fp32); the result does not depend on it (tests pin that).
+int64_t attention_chunk_elements();
+void set_attention_chunk_elements(int64_t n);
+
 struct AttentionImpl;
 struct DecoderLayerImpl;
 struct DecoderModelImpl;

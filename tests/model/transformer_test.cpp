@@ -94,6 +94,36 @@ TEST(Transformer, LeftPaddedBatchMatchesEachRowAlone) {
   EXPECT_LE(max_abs(step[1], m->forward(torch::cat({b, next.narrow(0, 1, 1)}, 1))[0][-1]), 1e-5);
 }
 
+TEST(Transformer, ChunkedAttentionGivesTheSameLogitsAndGradients) {
+  // Same logits at every real position and the same gradients of a loss over real positions; the outputs at
+  // left-padding positions (which attend to nothing) are meaningless either way and left out.
+  CausalLM m = random_model(tiny_config());
+  const torch::Tensor ids = torch::randint(0, 128, {2, 70}, torch::TensorOptions().dtype(torch::kInt64));
+  torch::Tensor mask = torch::ones({2, 70}, torch::kInt64);
+  mask.narrow(1, 0, 9).select(0, 1).fill_(0);  // row 1 left-padded
+  auto run = [&](int64_t chunk_elements, const torch::Tensor& attention_mask) {
+    const int64_t before = attention_chunk_elements();
+    set_attention_chunk_elements(chunk_elements);
+    m->zero_grad();
+    const torch::Tensor real = (attention_mask.defined() ? attention_mask : torch::ones({2, 70}, torch::kInt64))
+                                   .to(torch::kFloat32).unsqueeze(-1);
+    const torch::Tensor logits = m->forward(ids, attention_mask) * real;
+    logits.pow(2).mean().backward();
+    set_attention_chunk_elements(before);
+    std::vector<torch::Tensor> grads;
+    for (const auto& p : m->parameters()) grads.push_back(p.grad().clone());
+    return std::make_pair(logits.detach(), grads);
+  };
+  for (const torch::Tensor& am : {torch::Tensor(), mask}) {
+    const auto whole = run(int64_t(1) << 30, am);
+    const auto chunked = run(2 * 4 * 32 * 70, am);  // 32-query chunks of 70 keys, 3 chunks, the last one short
+    EXPECT_TRUE(torch::allclose(whole.first, chunked.first, 1e-5, 1e-5))
+        << "max |diff| " << (whole.first - chunked.first).abs().max().item<double>() << " padded " << am.defined();
+    for (size_t i = 0; i < whole.second.size(); ++i)
+      EXPECT_TRUE(torch::allclose(whole.second[i], chunked.second[i], 1e-5, 1e-6)) << "parameter " << i;
+  }
+}
+
 TEST(Transformer, CacheOverflowIsAnError) {
   CausalLM m = random_model(tiny_config());
   torch::NoGradGuard g;
