@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <set>
@@ -140,6 +141,41 @@ std::string jsonl(const std::vector<json>& records) {
 
 }  // namespace
 
+namespace {
+
+// The expert's examinations of (guideline, seed) jobs on `workers` threads (the expert and the simulator are per
+// episode, so the outcomes do not depend on the thread count); `done` runs under a lock after each one.
+std::vector<rt::ScanOutcome> scan_parallel(const Handbook& hb, const std::vector<std::pair<const Guideline*, uint64_t>>& jobs,
+                                           int workers, const std::function<void(const Guideline&)>& done) {
+  std::vector<rt::ScanOutcome> out(jobs.size());
+  std::atomic<size_t> next{0};
+  std::mutex m;
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(workers));
+  std::vector<std::thread> pool;
+  for (int w = 0; w < workers; ++w)
+    pool.emplace_back([&, w] {
+      try {
+        for (size_t j = next++; j < jobs.size(); j = next++) {
+          const Guideline& g = *jobs[j].first;
+          const uint64_t seed = jobs[j].second;
+          rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
+          out[j] = rt::run_sim_scan(hb, g, seed, &expert, "", {}, g.queries[seed % g.queries.size()]);
+          std::lock_guard<std::mutex> lk(m);
+          done(g);
+        }
+      } catch (...) {
+        errors[static_cast<size_t>(w)] = std::current_exception();
+        next = jobs.size();
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+  return out;
+}
+
+}  // namespace
+
 DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const std::string& out_dir) {
   std::vector<const Guideline*> guidelines;
   for (const Guideline* g : hb.split(cfg.split))
@@ -169,49 +205,32 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
   ProgressBar bar("dataset", static_cast<long>(guidelines.size()) * cfg.seeds_per_guideline);
   long done = 0;
   const size_t per_g = static_cast<size_t>(cfg.seeds_per_guideline);
-  std::vector<rt::ScanOutcome> scanned(guidelines.size() * per_g);
-  {
-    std::atomic<size_t> next{0};
-    std::mutex m;
-    std::vector<std::exception_ptr> errors(static_cast<size_t>(cfg.workers));
-    std::vector<std::thread> pool;
-    for (int w = 0; w < cfg.workers; ++w)
-      pool.emplace_back([&, w] {
-        try {
-          for (size_t j = next++; j < scanned.size(); j = next++) {
-            const Guideline* g = guidelines[j / per_g];
-            const uint64_t seed = cfg.first_seed + static_cast<uint64_t>(j % per_g);
-            rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
-            scanned[j] = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, g->queries[seed % g->queries.size()]);
-            std::lock_guard<std::mutex> lk(m);
-            bar.update(++done, g->id);
-          }
-        } catch (...) {
-          errors[static_cast<size_t>(w)] = std::current_exception();
-          next = scanned.size();
-        }
-      });
-    for (auto& t : pool) t.join();
-    for (auto& e : errors)
-      if (e) std::rethrow_exception(e);
-  }
+  std::vector<std::pair<const Guideline*, uint64_t>> base_jobs;
+  for (const Guideline* g : guidelines)
+    for (size_t k = 0; k < per_g; ++k) base_jobs.emplace_back(g, cfg.first_seed + k);
+  std::vector<rt::ScanOutcome> scanned = scan_parallel(hb, base_jobs, cfg.workers, [&](const Guideline& g) {
+    bar.update(++done, g.id);
+  });
   for (size_t gi = 0; gi < guidelines.size(); ++gi) {
     const Guideline* g = guidelines[gi];
     std::set<std::string> seen_branches;
     size_t g_success = 0, g_kept = 0;
     const auto possible = possible_branches(*g);
     size_t g_topup = 0;
+    std::map<uint64_t, rt::ScanOutcome> topped;
     for (int i = 0; i < cfg.seeds_per_guideline + cfg.coverage_top_up_seeds; ++i) {
       const bool top_up = i >= cfg.seeds_per_guideline;
       if (top_up && std::all_of(possible.begin(), possible.end(), [&](const std::string& b) { return seen_branches.count(b) > 0; })) break;
       const uint64_t seed = cfg.first_seed + static_cast<uint64_t>(i);
       const std::string query = g->queries[seed % g->queries.size()];
-      rt::ScanOutcome topped;
-      if (top_up) {
-        rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
-        topped = rt::run_sim_scan(hb, *g, seed, &expert, "", {}, query);
+      if (top_up && topped.count(seed) == 0) {  // the next `workers` top-up seeds at once
+        std::vector<std::pair<const Guideline*, uint64_t>> jobs;
+        for (int k = 0; k < cfg.workers && i + k < cfg.seeds_per_guideline + cfg.coverage_top_up_seeds; ++k)
+          jobs.emplace_back(g, seed + static_cast<uint64_t>(k));
+        std::vector<rt::ScanOutcome> outs = scan_parallel(hb, jobs, cfg.workers, [](const Guideline&) {});
+        for (size_t k = 0; k < jobs.size(); ++k) topped[jobs[k].second] = std::move(outs[k]);
       }
-      const rt::ScanOutcome& out = top_up ? topped : scanned[gi * per_g + static_cast<size_t>(i)];
+      const rt::ScanOutcome& out = top_up ? topped.at(seed) : scanned[gi * per_g + static_cast<size_t>(i)];
       const bool success = out.success.success;
       if (!top_up) {
         ++episodes;

@@ -66,6 +66,17 @@ TEST(DatasetBuilder, IsDeterministicForAConfig) {
   EXPECT_EQ(read_file(a + "/manifest.json"), read_file(b + "/manifest.json"));
 }
 
+TEST(DatasetBuilder, TheNumberOfScanningThreadsDoesNotChangeTheDataset) {
+  const std::string a = dir("workers_1"), b = dir("workers_3");
+  DatasetConfig c = small();
+  c.coverage_top_up_seeds = 4;
+  c.workers = 1;
+  build_dataset(handbook(), c, a);
+  c.workers = 3;
+  build_dataset(handbook(), c, b);
+  for (const char* f : {"train.jsonl", "val.jsonl", "stats.json"}) EXPECT_EQ(read_file(a + "/" + f), read_file(b + "/" + f)) << f;
+}
+
 TEST(DatasetBuilder, CoverageTopUpAddsOnlyEpisodesWithNewBranches) {
   DatasetConfig c = small();
   c.guidelines = {"kidney_right_flank"};
