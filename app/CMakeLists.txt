@@ -7,8 +7,9 @@ add_executable(russ
   cmd_demo.cpp
   cmd_sim.cpp
   cmd_dataset.cpp
+  cmd_export.cpp
 )
-target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_runtime russ_datasets CLI11::CLI11)
+target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_runtime russ_datasets russ_deploy_core CLI11::CLI11)
 if(TARGET russ_model)
   target_sources(russ PRIVATE cmd_model.cpp)
   target_link_libraries(russ PRIVATE russ_model)
@@ -24,4 +25,9 @@ if(TARGET russ_pipeline)
   target_sources(russ PRIVATE cmd_pipeline.cpp)
   target_link_libraries(russ PRIVATE russ_pipeline)
   target_compile_definitions(russ PRIVATE RUSS_WITH_PIPELINE=1)
+endif()
+if(TARGET russ_deploy)
+  target_sources(russ PRIVATE cmd_run.cpp cmd_serve.cpp)
+  target_link_libraries(russ PRIVATE russ_deploy)
+  target_compile_definitions(russ PRIVATE RUSS_WITH_DEPLOY=1)
 endif()

@@ -19,6 +19,10 @@ void register_reward(CLI::App& app);
 void register_sim(CLI::App& app);
 void register_demo(CLI::App& app);
 void register_dataset(CLI::App& app);
+// Deployment bundles (app/cmd_export.cpp, torch-free); run and serve a bundle (cmd_run.cpp, cmd_serve.cpp: RUSS_WITH_DEPLOY).
+void register_export(CLI::App& app);
+void register_run(CLI::App& app);
+void register_serve(CLI::App& app);
 
 // Model front ends (app/cmd_model.cpp), built when libtorch is (RUSS_WITH_MODEL).
 void register_tokenizer(CLI::App& app);

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   russ::app::register_sim(app);
   russ::app::register_demo(app);
   russ::app::register_dataset(app);
+  russ::app::register_export(app);
 #ifdef RUSS_WITH_MODEL
   russ::app::configure_runtime();
   russ::app::register_tokenizer(app);
@@ -48,6 +49,10 @@ int main(int argc, char** argv) {
 #endif
 #ifdef RUSS_WITH_PIPELINE
   russ::app::register_pipeline(app);
+#endif
+#ifdef RUSS_WITH_DEPLOY
+  russ::app::register_run(app);
+  russ::app::register_serve(app);
 #endif
 
   try {

@@ -175,9 +175,11 @@ std::string ChatTemplate::render_message(const ChatMessage& m) const {
   return std::string(kImStart) + m.role + "\n" + m.content + kImEnd + "\n";
 }
 
-std::string ChatTemplate::render_prompt(const PromptInput& in) const {
+std::string ChatTemplate::render_prompt(const PromptInput& in) const { return render_chat(messages(in)); }
+
+std::string ChatTemplate::render_chat(const std::vector<ChatMessage>& msgs) const {
   std::string s;
-  for (const auto& m : messages(in)) s += render_message(m);
+  for (const auto& m : msgs) s += render_message(m);
   s += std::string(kImStart) + "assistant\n";
   return s;
 }

@@ -67,6 +67,8 @@ class ChatTemplate {
   nlohmann::json openai_messages(const PromptInput& in) const;
   // The prompt text, ending with the assistant generation prefix.
   std::string render_prompt(const PromptInput& in) const;
+  // Any text-form messages (assistant content = full response text) framed the same way, plus the prefix.
+  std::string render_chat(const std::vector<ChatMessage>& msgs) const;
   // The completion the model is trained to produce: response + end-of-turn marker.
   std::string render_target(const std::string& response) const;
 

@@ -16,3 +16,28 @@ add_library(russ_runtime
   scan.cpp
 )
 target_link_libraries(russ_runtime PUBLIC russ_common russ_reward russ_guidelines russ_sim Eigen3::Eigen ${OpenCV_LIBS})
+
+# russ_deploy_core: the deployed runtime without libtorch — bundles (export, SHA-256 manifest, verification),
+# the JSON-lines robot bridge (bridge.h, docs/bridge.md), arming / emergency stop / voice, the audit log and
+# report, one deployed examination (deploy.h) and the OpenAI-compatible HTTP server over a ChatEngine.
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(RUSS_HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(Threads REQUIRED)
+add_library(russ_deploy_core
+  bundle.cpp
+  bridge.cpp
+  operator.cpp
+  audit.cpp
+  deploy.cpp
+  openai_server.cpp
+)
+target_link_libraries(russ_deploy_core PUBLIC russ_runtime russ_datasets russ_eval_core Threads::Threads
+                      PRIVATE OpenSSL::Crypto PkgConfig::RUSS_HTTPLIB)
+target_compile_definitions(russ_deploy_core PRIVATE RUSS_VERSION="${PROJECT_VERSION}")
+
+# russ_deploy: the model-facing side (a bundle's model as policy and as the server's chat engine); libtorch.
+if(RUSS_WITH_TORCH)
+  add_library(russ_deploy bundle_model.cpp)
+  target_link_libraries(russ_deploy PUBLIC russ_deploy_core russ_eval)
+endif()

@@ -21,6 +21,7 @@ const char* episode_end_name(EpisodeEnd e) {
     case EpisodeEnd::Finished: return "finished";
     case EpisodeEnd::StepLimit: return "step_limit";
     case EpisodeEnd::SafetyAbort: return "safety_abort";
+    case EpisodeEnd::Stopped: return "stopped";
   }
   return "?";
 }
@@ -53,10 +54,18 @@ Episode run_episode(Policy& policy, ToolBox& tools, const ToolCatalog& catalog, 
     log.open(opt.log_path);
     if (!log) fail("cannot write the episode log '" + opt.log_path + "'", "check that the directory exists");
   }
+  auto stop_requested = [&] {
+    if (!opt.stop_check) return false;
+    ep.stop_reason = opt.stop_check();
+    if (ep.stop_reason.empty()) return false;
+    ep.end = EpisodeEnd::Stopped;
+    return true;
+  };
   for (int step = 0; step < opt.max_steps; ++step) {
+    if (stop_requested()) break;
     StepRecord rec;
     rec.step = step;
-    const json prompt_history = log.is_open() ? ep.history.transcript() : json::array();
+    const json prompt_history = log.is_open() || opt.on_step ? ep.history.transcript() : json::array();
     auto t0 = std::chrono::steady_clock::now();
     rec.response = policy.respond(ep.history);
     rec.policy_ms = ms_since(t0);
@@ -68,7 +77,17 @@ Episode run_episode(Policy& policy, ToolBox& tools, const ToolCatalog& catalog, 
       rec.observation = "Your response could not be used: " + parsed.error + " Answer with <think>…</think><tool>{…}</tool>.";
     } else {
       t0 = std::chrono::steady_clock::now();
-      const ToolResult r = tools.run(*parsed.call);
+      ToolResult r;
+      try {
+        r = tools.run(*parsed.call);
+      } catch (const DeviceLost& e) {
+        r.tool = parsed.call->name;
+        r.status = "failed";
+        r.observation = std::string("A device was lost: ") + e.what() + ". The examination was stopped.";
+        r.details["device_lost"] = e.what();
+        ep.end = EpisodeEnd::Stopped;
+        ep.stop_reason = e.what();
+      }
       rec.tool_ms = ms_since(t0);
       rec.result = r.to_json();
       rec.observation = r.observation;
@@ -85,7 +104,9 @@ Episode run_episode(Policy& policy, ToolBox& tools, const ToolCatalog& catalog, 
       line["history"] = prompt_history;
       log << line.dump() << "\n";
     }
+    if (opt.on_step) opt.on_step(rec, prompt_history);
     ep.history.steps.push_back(std::move(rec));
+    if (ep.end == EpisodeEnd::Stopped || (!terminal && stop_requested())) break;
     if (terminal) {
       ep.end = EpisodeEnd::Finished;
       break;

@@ -4,6 +4,7 @@
 // abort. The structs below are the contract: plain data, documented, serialisable to one JSONL line per step.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -49,19 +50,25 @@ class Policy {
   virtual std::string respond(const History& history) = 0;
 };
 
-enum class EpisodeEnd { Finished, StepLimit, SafetyAbort };
+// Stopped: the stop check asked for it (emergency stop, operator) or a device was lost (DeviceLost).
+enum class EpisodeEnd { Finished, StepLimit, SafetyAbort, Stopped };
 const char* episode_end_name(EpisodeEnd e);
 
 struct EpisodeOptions {
   int max_steps = 40;
   int max_safety_refusals = 3;        // this many refused commands abort the episode
   std::string log_path;               // JSONL, one line per step; "" = no log
+  // Called after every step with the record and the prompt-visible history before it (audit logs, consoles).
+  std::function<void(const StepRecord&, const nlohmann::json& history)> on_step;
+  // Asked before each policy call and after each tool: a non-empty reason ends the episode as Stopped.
+  std::function<std::string()> stop_check;
 };
 
 struct Episode {
   History history;
   EpisodeEnd end = EpisodeEnd::StepLimit;
   std::string finish_status;          // "success" | "failed" | "" when not finished
+  std::string stop_reason;            // why it ended as Stopped
   double wall_ms = 0;
 };
 

@@ -15,6 +15,8 @@
 
 #include <Eigen/Dense>
 
+#include "common/error.h"
+
 namespace russ::rt {
 
 using Vec3 = Eigen::Vector3d;
@@ -57,6 +59,13 @@ struct UltrasoundFrame {
 
 struct PointCloud {
   std::vector<Vec3> points;           // base frame
+};
+
+// A device that can no longer be reached (a lost bridge connection): the agent loop ends the episode as
+// Stopped instead of running further tools. Backends that cannot fail this way never throw it.
+class DeviceLost : public Error {
+ public:
+  explicit DeviceLost(const std::string& what) : Error(what) {}
 };
 
 // A command the arm refuses or cannot complete; the tools turn it into an observation.

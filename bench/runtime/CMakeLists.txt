@@ -1,3 +1,11 @@
 # bench_runtime: milliseconds per confidence map (128 × 256) and per expert episode without image writes.
 add_executable(bench_runtime bench_runtime.cpp)
 target_link_libraries(bench_runtime PRIVATE russ_runtime)
+
+# bench_deploy: per-step latency of `russ run` and `russ serve` with a bundle's model (docs/performance.md).
+if(TARGET russ_deploy)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(RUSS_HTTPLIB_B REQUIRED IMPORTED_TARGET cpp-httplib)
+  add_executable(bench_deploy bench_deploy.cpp)
+  target_link_libraries(bench_deploy PRIVATE russ_deploy PkgConfig::RUSS_HTTPLIB_B)
+endif()

@@ -1,0 +1,135 @@
+// One deployed examination on the simulator or the bridge (see deploy.h).
+#include "runtime/deploy.h"
+
+#include <ostream>
+
+#include "common/error.h"
+#include "common/files.h"
+#include "common/json_util.h"
+#include "common/text.h"
+#include "guidelines/retrieval.h"
+#include "runtime/audit.h"
+#include "runtime/operator.h"
+#include "runtime/scan.h"
+#include "runtime/sim_backend.h"
+
+namespace russ::rt {
+
+using nlohmann::json;
+
+const Guideline& retrieve_guideline(const Handbook& hb, const std::string& query, const std::string& split, std::ostream* log) {
+  const GuidelineRetriever retriever(hb.split(split));
+  const std::vector<RetrievalHit> hits = retriever.search(query, 3);
+  if (hits.empty()) fail("no guideline matches the query '" + query + "'", "name the organ and side, e.g. \"scan the right kidney\"");
+  if (log) {
+    *log << "Retrieved (BM25):";
+    for (const RetrievalHit& h : hits) *log << "  " << h.guideline->id << " " << text::fmt_num(h.score, 4);
+    *log << "\n";
+  }
+  return *hits.front().guideline;
+}
+
+DeployResult run_deployed(const Handbook& hb, Policy& policy, const DeployOptions& opt, std::istream& in, std::ostream& out) {
+  if (opt.backend != "sim" && opt.backend != "bridge") fail("--backend must be sim or bridge, not '" + opt.backend + "'");
+  if (opt.query.empty() && opt.guideline.empty()) fail("nothing to do", "pass --query \"scan the right kidney\" (or --guideline ID)");
+  DeployResult res;
+  const Guideline& g = opt.guideline.empty() ? retrieve_guideline(hb, opt.query, opt.split, &out) : hb.get(opt.guideline);
+  res.guideline = &g;
+  const std::string task = !opt.query.empty() ? opt.query : g.queries.empty() ? g.title : g.queries.front();
+  const std::string out_dir = opt.out_dir;
+  if (!out_dir.empty()) make_dirs(out_dir);
+  AuditLog audit(out_dir.empty() ? "" : out_dir + "/audit.jsonl");
+  Voice voice(opt.voice, out);
+  json header = {{"title", g.title}, {"guideline", g.id}, {"task", task}, {"policy", policy.name()},
+                 {"backend", opt.backend}, {"seed", opt.seed}};
+  for (const char* k : {"bundle", "model", "chat_template", "russ_version"})
+    if (opt.bundle.contains(k)) header[k] = opt.bundle[k];
+  audit.event("start", header);
+  out << "Guideline: " << g.id << " — " << g.title << "\nTask: " << task << "\n";
+
+  EpisodeOptions eo;
+  eo.max_steps = opt.max_steps;
+  eo.on_step = [&](const StepRecord& s, const json& history) {
+    audit.step(s, history);
+    const StepSafety safety = step_safety(s);
+    out << "[step " << s.step + 1 << "] " << (s.call ? s.call->name + " " + json_compact(s.call->arguments) : "(no call)")
+        << "  (" << text::fmt_num(s.policy_ms, 4) << " ms)\n        " << (safety.verdict == "ok" ? "" : "[" + safety.verdict + "] ")
+        << s.observation << "\n";
+    if (s.call && s.call->name == "voice_guidance" && s.call->arguments.contains("message") &&
+        s.call->arguments["message"].is_string() && s.result.is_object() && s.result.value("status", "") == "ok")
+      voice.say(s.call->arguments["message"].get<std::string>());
+  };
+
+  json outcome;
+  if (opt.backend == "sim") {
+    // Exactly eval's closed loop (eval/evaluate.cpp): run_sim_scan, and a scan error is a failed episode.
+    try {
+      ScanOutcome so = run_sim_scan(hb, g, opt.seed, &policy, out_dir, eo, task);
+      res.episode = std::move(so.episode);
+      res.summary = so.summary;
+    } catch (const DeviceLost&) {
+      throw;
+    } catch (const Error& err) {
+      res.summary = {{"guideline", g.id}, {"seed", opt.seed}, {"success", false}, {"failure", std::string("scan error: ") + err.what()}};
+    }
+    outcome = {{"success", res.summary.value("success", false)}, {"failure", res.summary.value("failure", json(nullptr))}};
+  } else {
+    BridgeBackend robot(opt.bridge);
+    audit.event("connected", {{"robot", robot.robot_info()}, {"host", opt.bridge.host}, {"port", opt.bridge.port}});
+    out << "Connected to " << robot.robot_info().value("robot", std::string("robot")) << " at " << opt.bridge.host << ":"
+        << opt.bridge.port << "\n";
+    const ArmingDecision arming = ask_to_arm(opt.arm, in, out);
+    audit.event("arming", {{"armed", arming.armed}, {"by", arming.by}, {"answer", arming.answer}});
+    header["armed_by"] = arming.armed ? arming.by : "not armed";
+    if (arming.armed) robot.arm();
+    EmergencyStop estop([&](const std::string& why) {
+      robot.emergency_stop(why);
+      audit.event("emergency_stop", {{"reason", why}});
+      out << "\nEMERGENCY STOP (" << why << "): motion halted.\n" << std::flush;
+    });
+    if (opt.estop_signals) estop.install_signal_handlers();
+    if (opt.estop_terminal) estop.watch_terminal(0);
+    eo.log_path = out_dir.empty() ? "" : out_dir + "/episode.jsonl";
+    eo.stop_check = [&]() -> std::string {
+      if (estop.triggered()) return "emergency stop (" + estop.reason() + ")";
+      if (robot.lost()) return "robot bridge connection lost";
+      return "";
+    };
+    if (arming.armed) out << "Armed. Emergency stop: Ctrl-C, or type s + Enter.\n";
+    ToolBox tools(hb.catalog, robot.devices(), population_atlas(), g.patient_position);
+    if (arming.armed) {
+      res.episode = run_episode(policy, tools, hb.catalog, g, task, eo);
+    } else {  // no examination without arming: nothing is asked of the policy and nothing moves
+      res.episode.history.task = task;
+      res.episode.history.guideline = &g;
+      res.episode.end = EpisodeEnd::Stopped;
+      res.episode.stop_reason = "the robot was not armed";
+    }
+    json tool_names = json::array();
+    for (const StepRecord& s : res.episode.history.steps) tool_names.push_back(s.call ? s.call->name : "<unparsed>");
+    res.summary = {{"guideline", g.id}, {"seed", opt.seed}, {"policy", policy.name()}, {"steps", res.episode.history.steps.size()},
+                   {"tools", tool_names}, {"end", episode_end_name(res.episode.end)}, {"finish_status", res.episode.finish_status},
+                   {"wall_ms", res.episode.wall_ms}, {"motion_commands", robot.motion_commands_sent()}};
+    outcome = {{"success", nullptr}, {"note", "no ground truth on a real robot: the clinician judges the images"}};
+  }
+  res.summary["backend"] = opt.backend;
+  res.summary["task"] = task;
+  res.summary["step_latency_ms"] = step_latency_ms(res.episode);
+  outcome["end"] = episode_end_name(res.episode.end);
+  outcome["finish_status"] = res.episode.finish_status;
+  outcome["steps"] = res.episode.history.steps.size();
+  if (!res.episode.stop_reason.empty()) outcome["stop_reason"] = res.episode.stop_reason;
+  res.summary["end"] = outcome["end"];
+  if (!res.episode.stop_reason.empty()) res.summary["stop_reason"] = res.episode.stop_reason;
+  audit.event("end", {{"summary", res.summary}});
+  if (!out_dir.empty()) {
+    write_file_atomic(out_dir + "/summary.json", res.summary.dump(2) + "\n");
+    write_file_atomic(out_dir + "/report.md", episode_report_markdown(header, res.episode, outcome));
+  }
+  out << "End: " << outcome["end"].get<std::string>()
+      << (res.episode.finish_status.empty() ? "" : " (finish: " + res.episode.finish_status + ")")
+      << (opt.backend == "sim" ? std::string(", success: ") + (res.summary.value("success", false) ? "yes" : "no") : "") << "\n";
+  return res;
+}
+
+}  // namespace russ::rt

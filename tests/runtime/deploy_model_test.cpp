@@ -1,0 +1,321 @@
+// The deployed runtime with a real (tiny) model from an exported bundle: `russ run`'s episode on the
+// simulator has exactly `russ eval`'s closed-loop outcome for the same seed; the OpenAI-compatible server,
+// driven by a real HTTP client, round-trips tool calls, serves concurrent clients, answers malformed,
+// unauthorised and oversized requests with 4xx (and keeps serving), and streams.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <sstream>
+#include <thread>
+
+#include "common/files.h"
+#include "eval/evaluate.h"
+#include "guidelines/handbook.h"
+#include "model/checkpoint.h"
+#include "model/runtime.h"
+#include "reward/protocol.h"
+#include "runtime/bundle.h"
+#include "runtime/bundle_model.h"
+#include "runtime/deploy.h"
+#include "runtime/openai_server.h"
+#include "tests/model/test_util.h"
+
+#include <httplib.h>  // after Eigen (via runtime/): its macros break Eigen's product kernels otherwise
+
+using namespace russ;
+using namespace russ::rt;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+const Handbook& handbook() {
+  static const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
+  return hb;
+}
+
+std::string temp_dir(const std::string& name) {
+  const auto p = fs::temp_directory_path() / ("russ_deploy_model_test_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p.string();
+}
+
+// Two bundles exported from SFT-style run directories with tiny Qwen3 models over one tokenizer trained on
+// the handbook's prompts: `random` (random weights) and `zero` (all weights zero: every logit ties, so
+// constrained greedy decoding emits the lowest-id token the grammar allows — a short, always valid call).
+struct Fixture {
+  std::string random_bundle, zero_bundle;
+};
+
+std::string make_bundle(const std::string& root, const std::string& name, const model::Tokenizer& tok, bool zero) {
+  model::ModelConfig mc = model::testing::tiny_config("qwen3", tok.vocab_size());
+  mc.max_position_embeddings = 8192;
+  model::CausalLM net(mc);
+  net->init_weights(11);
+  if (zero) {
+    torch::NoGradGuard ng;
+    for (auto& p : net->parameters()) p.zero_();
+  }
+  model::SaveOptions so;
+  so.tokenizer = &tok;
+  const std::string run = root + "/" + name + "_run";
+  model::save_pretrained(net, run + "/model", so);
+  write_file_atomic(run + "/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
+  ExportOptions eo;
+  eo.run_dir = run;
+  eo.out_dir = root + "/" + name + "_bundle";
+  eo.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+  export_bundle(eo);
+  return eo.out_dir;
+}
+
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    model::configure_runtime();
+    const std::string root = temp_dir("fixture");
+    const ChatTemplate tmpl({"compact", 0}, handbook().catalog.openai_tools());
+    std::vector<std::string> corpus;
+    for (const Guideline* g : handbook().split("all")) {
+      std::string text = tmpl.render_prompt({g->queries.front(), g->render(), {}});
+      for (const GuidelineStep& s : g->steps) text += tmpl.render_target(render_response("The guideline says " + s.id + ".", s.call));
+      corpus.push_back(text);
+    }
+    model::TokenizerTrainOptions to;
+    to.vocab_size = 600;
+    const model::Tokenizer tok = model::Tokenizer::train(corpus, to);
+    Fixture f;
+    f.random_bundle = make_bundle(root, "random", tok, false);
+    f.zero_bundle = make_bundle(root, "zero", tok, true);
+    return f;
+  }();
+  return f;
+}
+
+DeployOptions sim_run(const std::string& query, uint64_t seed, int max_steps, const std::string& out) {
+  DeployOptions d;
+  d.query = query;
+  d.split = "heldout";
+  d.seed = seed;
+  d.max_steps = max_steps;
+  d.voice = "off";
+  d.out_dir = out;
+  return d;
+}
+
+}  // namespace
+
+TEST(DeployModel, RunOnTheSimulatorHasEvalsClosedLoopOutcomeForTheSameSeed) {
+  const Bundle b = open_bundle(fixture().random_bundle);
+  const Handbook hb = Handbook::load(b.handbook_dir());
+  const std::string dir = temp_dir("same");
+  for (const std::string& bundle_dir : {fixture().random_bundle, fixture().zero_bundle}) {
+    const Bundle bundle = open_bundle(bundle_dir);
+    auto policy = bundle_policy(bundle, hb.catalog, true, 160);
+    for (const Guideline* g : std::vector<const Guideline*>{hb.split("heldout")[0], hb.split("heldout")[1]}) {
+      EvalOptions eo;
+      eo.guidelines = {g->id};
+      eo.step_seeds = 0;
+      eo.success_seeds = 1;
+      eo.first_seed = 700;
+      eo.max_episode_steps = 3;
+      const EvalRun er = evaluate_policy(hb, *policy, eo);
+      ASSERT_EQ(er.episodes.size(), 1u);
+      std::istringstream in;
+      std::ostringstream out;
+      // The query is the guideline's first example (what eval's closed loop asks); retrieval must find it.
+      const DeployResult r = run_deployed(hb, *policy, sim_run(g->queries.front(), 1700, 3, dir + "/" + g->id), in, out);
+      ASSERT_EQ(r.guideline->id, g->id) << out.str();
+      EXPECT_EQ(r.summary["success"], er.episodes[0].success) << g->id;
+      EXPECT_EQ(r.summary["steps"], er.episodes[0].steps) << g->id;
+      EXPECT_EQ(r.summary["failure"].is_null() ? std::string() : r.summary["failure"].get<std::string>(), er.episodes[0].failure) << g->id;
+      EXPECT_TRUE(file_exists(dir + "/" + g->id + "/report.md"));
+      EXPECT_TRUE(file_exists(dir + "/" + g->id + "/audit.jsonl"));
+    }
+  }
+}
+
+// A server on a free port, serving in a thread.
+struct LiveServer {
+  Bundle bundle;
+  Handbook hb;
+  std::unique_ptr<ModelEngine> engine;
+  std::unique_ptr<OpenAIServer> server;
+  std::thread thread;
+  int port = 0;
+  explicit LiveServer(ServerOptions opt = {}) : bundle(open_bundle(fixture().zero_bundle)), hb(Handbook::load(bundle.handbook_dir())) {
+    engine = std::make_unique<ModelEngine>(bundle, hb.catalog, "russ-test");
+    opt.port = 0;
+    server = std::make_unique<OpenAIServer>(*engine, hb.catalog, opt);
+    port = server->bind();
+    thread = std::thread([this] { server->serve(); });
+  }
+  ~LiveServer() {
+    server->stop();
+    thread.join();
+  }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port);
+    c.set_read_timeout(60, 0);
+    return c;
+  }
+  json first_request() const {
+    const Guideline& g = *hb.split("heldout")[0];
+    return {{"model", "russ-test"},
+            {"messages", {{{"role", "system"}, {"content", "You are a helpful assistant."}},
+                          {{"role", "user"}, {"content", "Task: " + g.queries.front() + "\n\n" + g.render()}}}},
+            {"tools", hb.catalog.openai_tools()},
+            {"max_tokens", 200}};
+  }
+};
+
+json post(const httplib::Client& cc, const json& body, int* status = nullptr) {
+  auto& c = const_cast<httplib::Client&>(cc);
+  auto res = c.Post("/v1/chat/completions", body.dump(), "application/json");
+  if (!res) {
+    ADD_FAILURE() << "no HTTP response: " << httplib::to_string(res.error());
+    return json();
+  }
+  if (status) *status = res->status;
+  return json::parse(res->body);
+}
+
+TEST(Serve, ModelsAndToolCallsRoundTrip) {
+  LiveServer s;
+  auto c = s.client();
+  auto models = c.Get("/v1/models");
+  ASSERT_TRUE(models);
+  EXPECT_EQ(json::parse(models->body)["data"][0]["id"], "russ-test");
+
+  int status = 0;
+  json req = s.first_request();
+  const json r1 = post(c, req, &status);
+  ASSERT_EQ(status, 200) << r1.dump();
+  const json& choice = r1["choices"][0];
+  EXPECT_EQ(choice["finish_reason"], "tool_calls");
+  const json& call = choice["message"]["tool_calls"][0];
+  EXPECT_EQ(call["type"], "function");
+  const ToolCall tc{call["function"]["name"].get<std::string>(), json::parse(call["function"]["arguments"].get<std::string>())};
+  ASSERT_NE(s.hb.catalog.find(tc.name), nullptr) << tc.name;
+  EXPECT_TRUE(parse_response(render_response("x", tc), &s.hb.catalog).valid());  // schema-valid arguments
+  EXPECT_GT(r1["usage"]["prompt_tokens"].get<int>(), 100);
+
+  // The client appends the assistant's tool call and the tool's result and asks again.
+  req["messages"].push_back(choice["message"]);
+  req["messages"].push_back({{"role", "tool"}, {"tool_call_id", call["id"]}, {"content", "Contact quality is good."}});
+  const json r2 = post(c, req, &status);
+  ASSERT_EQ(status, 200) << r2.dump();
+  EXPECT_EQ(r2["choices"][0]["finish_reason"], "tool_calls");
+  EXPECT_GT(r2["usage"]["prompt_tokens"].get<int>(), r1["usage"]["prompt_tokens"].get<int>());
+
+  // Streaming: the same answer as server-sent events.
+  req["stream"] = true;
+  auto sse = c.Post("/v1/chat/completions", req.dump(), "application/json");
+  ASSERT_TRUE(sse);
+  EXPECT_EQ(sse->status, 200);
+  EXPECT_NE(sse->get_header_value("Content-Type").find("text/event-stream"), std::string::npos);
+  EXPECT_NE(sse->body.find("\"tool_calls\""), std::string::npos);
+  EXPECT_NE(sse->body.find("data: [DONE]"), std::string::npos);
+}
+
+TEST(Serve, ConcurrentClientsAllGetValidToolCalls) {
+  LiveServer s;
+  const json req = s.first_request();
+  std::vector<int> ok(6, 0);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 6; ++t)
+    threads.emplace_back([&, t] {
+      auto c = s.client();
+      for (int k = 0; k < 2; ++k) {
+        auto res = c.Post("/v1/chat/completions", req.dump(), "application/json");
+        if (res && res->status == 200 && json::parse(res->body)["choices"][0]["finish_reason"] == "tool_calls") ++ok[t];
+      }
+    });
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < 6; ++t) EXPECT_EQ(ok[t], 2) << "client " << t;
+  EXPECT_EQ(s.server->latencies_ms().size(), 12u);
+}
+
+TEST(Serve, MalformedRequestsGet4xxAndTheServerKeepsServing) {
+  ServerOptions opt;
+  opt.max_tokens_limit = 512;
+  LiveServer s(opt);
+  auto c = s.client();
+  const json good = s.first_request();
+  auto with = [&](const char* key, json v) {
+    json j = good;
+    j[key] = std::move(v);
+    return j.dump();
+  };
+  const std::vector<std::pair<std::string, int>> cases = {
+      {"not json at all", 400},
+      {"[1, 2]", 400},
+      {"{}", 400},
+      {with("messages", "hello"), 400},
+      {with("messages", json::array()), 400},
+      {with("messages", {{{"role", "robot"}, {"content", "x"}}}), 400},
+      {with("messages", {{{"content", "x"}}}), 400},
+      {with("messages", {{{"role", "system"}, {"content", "only a system prompt"}}}), 400},
+      {with("messages", {{{"role", "user"}, {"content", 5}}}), 400},
+      {with("messages", {{{"role", "user"}, {"content", "hi"}},
+                         {{"role", "assistant"}, {"tool_calls", {{{"id", "a"}, {"type", "function"},
+                                                                  {"function", {{"name", "finish"}, {"arguments", "{not json"}}}}}}}}),
+       400},
+      {with("max_tokens", 0), 400},
+      {with("max_tokens", 100000), 400},
+      {with("max_tokens", "ten"), 400},
+      {with("temperature", -1), 400},
+      {with("n", 2), 400},
+      {with("stream", "yes"), 400},
+      {with("tools", "all"), 400},
+      {with("tools", {{{"type", "function"}, {"function", {{"name", "launch_missiles"}}}}}), 400},
+      {with("tool_choice", {{"type", "function"}, {"function", {{"name", "finish"}}}}), 400},
+      {with("model", "gpt-4"), 404},
+      {with("messages", {{{"role", "user"}, {"content", std::string(60000, 'q') + " " + std::string(60000, 'z')}}}), 400},
+  };
+  for (const auto& [body, want] : cases) {
+    auto res = c.Post("/v1/chat/completions", body, "application/json");
+    ASSERT_TRUE(res) << body.substr(0, 80);
+    EXPECT_EQ(res->status, want) << body.substr(0, 120) << " -> " << res->body;
+    const json e = json::parse(res->body, nullptr, false);
+    ASSERT_TRUE(e.is_object() && e.contains("error")) << res->body;
+    EXPECT_FALSE(e["error"]["message"].get<std::string>().empty());
+  }
+  auto missing = c.Get("/v1/nothing");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  int status = 0;
+  post(c, good, &status);
+  EXPECT_EQ(status, 200);  // still serving
+}
+
+TEST(Serve, OversizedRequestsAre413AndTheApiKeyIsEnforced) {
+  ServerOptions opt;
+  opt.max_body_bytes = 64 * 1024;
+  opt.api_key = "sekret";
+  LiveServer s(opt);
+  auto c = s.client();
+  json big = s.first_request();
+  big["messages"][1]["content"] = std::string(70 * 1024, 'a');
+  c.set_bearer_token_auth("sekret");
+  auto res = c.Post("/v1/chat/completions", big.dump(), "application/json");
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 413);
+  auto ok = c.Post("/v1/chat/completions", s.first_request().dump(), "application/json");
+  ASSERT_TRUE(ok);
+  EXPECT_EQ(ok->status, 200);
+
+  auto anon = s.client();
+  auto denied = anon.Post("/v1/chat/completions", s.first_request().dump(), "application/json");
+  ASSERT_TRUE(denied);
+  EXPECT_EQ(denied->status, 401);
+  auto models = anon.Get("/v1/models");
+  ASSERT_TRUE(models);
+  EXPECT_EQ(models->status, 401);
+  anon.set_bearer_token_auth("wrong");
+  auto wrong = anon.Get("/v1/models");
+  ASSERT_TRUE(wrong);
+  EXPECT_EQ(wrong->status, 401);
+}
