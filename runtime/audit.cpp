@@ -41,6 +41,12 @@ std::string cell(std::string s, size_t max = 160) {
 
 }  // namespace
 
+std::string fmt_ms(double ms) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, ms >= 100 ? "%.0f" : "%.1f", ms);
+  return buf;
+}
+
 StepSafety step_safety(const StepRecord& s) {
   if (!s.call) return {"no_call", ""};
   const std::string status = s.result.is_object() ? s.result.value("status", "") : "";
@@ -110,8 +116,8 @@ std::string episode_report_markdown(const json& header, const Episode& ep, const
   for (const auto& [k, v] : outcome.items()) md << "| " << k << " | " << cell(v.is_string() ? v.get<std::string>() : v.dump(), 400) << " |\n";
   const json lat = step_latency_ms(ep);
   if (lat.value("steps", 0) > 0)
-    md << "| step latency (prompt → call) | p50 " << text::fmt_num(lat["p50"].get<double>(), 4) << " ms, p95 "
-       << text::fmt_num(lat["p95"].get<double>(), 4) << " ms |\n";
+    md << "| step latency (prompt → call) | p50 " << fmt_ms(lat["p50"].get<double>()) << " ms, p95 "
+       << fmt_ms(lat["p95"].get<double>()) << " ms |\n";
   md << "\n## Steps\n\n| # | tool | arguments | safety | status | observation | model ms | tool ms |\n"
         "|---|---|---|---|---|---|---|---|\n";
   for (const StepRecord& s : ep.history.steps) {
@@ -119,7 +125,7 @@ std::string episode_report_markdown(const json& header, const Episode& ep, const
     md << "| " << s.step + 1 << " | " << (s.call ? s.call->name : "(unparsed: " + std::string(parse_status_name(s.parse)) + ")")
        << " | " << cell(s.call ? json_compact(s.call->arguments) : "", 200) << " | " << safety.verdict << " | "
        << (s.result.is_object() ? s.result.value("status", "") : "") << " | " << cell(s.observation, 240) << " | "
-       << text::fmt_num(s.policy_ms, 4) << " | " << text::fmt_num(s.tool_ms, 4) << " |\n";
+       << fmt_ms(s.policy_ms) << " | " << fmt_ms(s.tool_ms) << " |\n";
   }
   md << "\n## Reasoning per step\n\n";
   for (const StepRecord& s : ep.history.steps) {

@@ -40,6 +40,9 @@ class AuditLog {
 // `outcome` {end, finish_status, success, failure, stop_reason, ...} around the episode's steps.
 std::string episode_report_markdown(const nlohmann::json& header, const Episode& ep, const nlohmann::json& outcome);
 
+// "1234" / "12.5": milliseconds for reports and consoles.
+std::string fmt_ms(double ms);
+
 // p50/p95/max of the policy time (prompt → validated call) over the steps, in ms.
 nlohmann::json step_latency_ms(const Episode& ep);
 

@@ -53,7 +53,7 @@ DeployResult run_deployed(const Handbook& hb, Policy& policy, const DeployOption
     audit.step(s, history);
     const StepSafety safety = step_safety(s);
     out << "[step " << s.step + 1 << "] " << (s.call ? s.call->name + " " + json_compact(s.call->arguments) : "(no call)")
-        << "  (" << text::fmt_num(s.policy_ms, 4) << " ms)\n        " << (safety.verdict == "ok" ? "" : "[" + safety.verdict + "] ")
+        << "  (" << fmt_ms(s.policy_ms) << " ms)\n        " << (safety.verdict == "ok" ? "" : "[" + safety.verdict + "] ")
         << s.observation << "\n";
     if (s.call && s.call->name == "voice_guidance" && s.call->arguments.contains("message") &&
         s.call->arguments["message"].is_string() && s.result.is_object() && s.result.value("status", "") == "ok")
