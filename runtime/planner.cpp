@@ -239,6 +239,8 @@ namespace {
 double organ_lateral_offset_mm(const std::string& organ) {
   if (organ == "ivc") return -26;  // the beams converge toward the body axis: aim wide of the 2.2 cm offset
   if (organ == "aorta") return 10;
+  // The splenorenal recess lies at the upper pole of the left kidney, behind the midaxillary line.
+  if (organ == "splenorenal_recess") return -14;
   return 0;
 }
 }  // namespace

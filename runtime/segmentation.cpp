@@ -18,10 +18,13 @@ OrganAppearance organ_appearance(const std::string& o) {
   auto band = [&](double lo, double hi, double amin, double amax, double dmin, double dmax) {
     a.lo = lo, a.hi = hi, a.min_area_mm2 = amin, a.max_area_mm2 = amax, a.min_depth_mm = dmin, a.max_depth_mm = dmax;
   };
-  if (o == "gallbladder") anechoic(120, 5000, 20, 140);
+  // The gallbladder and the portal vein lie in front of the great vessels; the aorta and the IVC lie directly
+  // on the vertebral bodies (a bright surface with a shadow a few millimetres beneath them).
+  if (o == "gallbladder") anechoic(120, 5000, 20, 140), a.off_spine = true;
   else if (o == "bladder") anechoic(400, 15000, 10, 130);
   else if (o == "aorta" || o == "ivc") anechoic(50, 4000, 30, 150);
-  else if (o == "portal_vein" || o == "common_iliac_artery") anechoic(15, 2500, 20, 150);
+  else if (o == "portal_vein") anechoic(15, 2500, 20, 150), a.off_spine = true, a.max_thickness_mm = 18;
+  else if (o == "common_iliac_artery") anechoic(15, 2500, 20, 150);
   else if (o == "kidney") band(0.14, 0.36, 400, 9000, 25, 150), a.fill_holes = true;
   else if (o == "liver") band(0.33, 0.48, 1000, 40000, 10, 150);
   else if (o == "spleen") band(0.37, 0.53, 400, 15000, 15, 150);
@@ -58,18 +61,32 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
   }
   cv::Mat mask(S, N, CV_8U, cv::Scalar(0));
   const int below = int(20 / dr_mm);
+  // A dark acoustic shadow in the 2 cm beneath sample k (what makes a bright echo a bone surface).
+  auto shadow_beneath = [&](int i, int k) {
+    double m = 0;
+    int c = 0;
+    for (int q = k + 6; q < std::min(S, k + 6 + below); ++q) m += sm.at<float>(q, i), ++c;
+    return c > 0 && m / c < 0.15;
+  };
+  // Where each scanline first meets a strong reflector with a shadow beneath (bone or gas): anything
+  // deeper on that line is shadow or reverberation, never fluid — the black bands between a gas pocket's
+  // reverberation lines would otherwise read as anechoic fluid with "tissue" beneath it.
+  std::vector<int> shadow_start(N, S);
+  if (ap.anechoic)
+    for (int i = 0; i < N; ++i)
+      for (int k = near; k < S; ++k)
+        if (img.at<float>(k, i) >= 0.7f && shadow_beneath(i, k)) {
+          shadow_start[i] = k;
+          break;
+        }
   for (int i = 0; i < N; ++i)
     for (int k = near; k < S; ++k) {
       // Bone surfaces are one or two samples thick: threshold them before smoothing.
       const float v = ap.bone ? img.at<float>(k, i) : sm.at<float>(k, i);
       bool in = v >= ap.lo && v <= ap.hi;
-      if (ap.anechoic) in = in && k + 4 < signal_end[i];
-      else if (ap.bone) {
-        double m = 0;
-        int c = 0;
-        for (int q = k + 6; q < std::min(S, k + 6 + below); ++q) m += sm.at<float>(q, i), ++c;
-        in = in && c > 0 && m / c < 0.15;
-      } else in = in && k <= signal_end[i];
+      if (ap.anechoic) in = in && k + 4 < signal_end[i] && k < shadow_start[i];
+      else if (ap.bone) in = in && shadow_beneath(i, k);
+      else in = in && k <= signal_end[i];
       if (in) mask.at<uint8_t>(k, i) = 255;
     }
   const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
@@ -88,7 +105,31 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
     Vec3 pos = Vec3::Zero();
   };
   std::vector<Acc> acc(n);
+  // A bone surface: a bright sample with a dark shadow beneath it.
+  auto bone_at = [&](int i, int k) { return img.at<float>(k, i) >= 0.7f && shadow_beneath(i, k); };
+  // Bone surfaces of the frame in image-plane millimetres (x lateral, z along the centre line).
   const double dth = f.fov_rad / (N - 1);
+  auto plane_mm = [&](int i, int k) {
+    const double r = f.radius_m * 1e3 + (k + 0.5) * dr_mm, th = f.line_angle(i);
+    return std::pair<double, double>(r * std::sin(th), r * std::cos(th));
+  };
+  std::vector<std::pair<double, double>> bone_px;
+  if (ap.off_spine)
+    for (int i = 0; i < N; ++i)
+      for (int k = near; k < S; ++k)
+        if (bone_at(i, k)) bone_px.push_back(plane_mm(i, k));
+  // Fluid within 25 mm of a deeper bone surface: where the aorta and the IVC lie, on or beside the
+  // vertebral bodies. A small component touching that zone is such a vessel; a large one (more than any
+  // great-vessel cross-section) is an organ merged with a vessel, and only its part outside the zone counts.
+  auto near_bone = [&](int i, int k) {
+    if (bone_px.empty()) return false;
+    const auto [x, z] = plane_mm(i, k);
+    for (const auto& [bx, bz] : bone_px)
+      if (bz > z && (bx - x) * (bx - x) + (bz - z) * (bz - z) < 25.0 * 25.0) return true;
+    return false;
+  };
+  std::vector<Acc> far(n);
+  std::vector<double> near_area(n, 0.0);
   for (int i = 0; i < N; ++i) {
     const double th = f.line_angle(i);
     for (int k = near; k < S; ++k) {
@@ -96,17 +137,56 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
       if (l == 0) continue;
       const double r = f.radius_m * 1e3 + (k + 0.5) * dr_mm;
       const double a = r * dth * dr_mm;
-      acc[l].area += a;
-      acc[l].lat += a * r * std::sin(th);
-      acc[l].dep += a * (r * std::cos(th) - f.radius_m * 1e3);
-      acc[l].pos += a * f.position(i, k);
+      const Vec3 p = f.position(i, k);
+      for (Acc* c : {&acc[l], ap.off_spine && near_bone(i, k) ? nullptr : &far[l]}) {
+        if (!c) continue;
+        c->area += a;
+        c->lat += a * r * std::sin(th);
+        c->dep += a * (r * std::cos(th) - f.radius_m * 1e3);
+        c->pos += a * p;
+      }
     }
   }
+  for (int l = 1; l < n; ++l) near_area[l] = acc[l].area - far[l].area;
+  // Local thickness of each component: the largest, over its pixels, of the shorter of the radial and the
+  // lateral run through the pixel (a tube of diameter d gives about d, or d·√2 when cut diagonally).
+  std::vector<double> thickness(n, 0.0);
+  if (ap.max_thickness_mm < 1e8) {
+    cv::Mat radial(S, N, CV_32F, cv::Scalar(0)), lateral(S, N, CV_32F, cv::Scalar(0));
+    for (int i = 0; i < N; ++i)
+      for (int k = near; k < S;) {
+        const int l = labels.at<int>(k, i);
+        int e = k + 1;
+        while (e < S && labels.at<int>(e, i) == l) ++e;
+        if (l != 0)
+          for (int q = k; q < e; ++q) radial.at<float>(q, i) = float((e - k) * dr_mm);
+        k = e;
+      }
+    for (int k = near; k < S; ++k) {
+      const double step = (f.radius_m * 1e3 + (k + 0.5) * dr_mm) * dth;
+      for (int i = 0; i < N;) {
+        const int l = labels.at<int>(k, i);
+        int e = i + 1;
+        while (e < N && labels.at<int>(k, e) == l) ++e;
+        if (l != 0)
+          for (int q = i; q < e; ++q) lateral.at<float>(k, q) = float((e - i) * step);
+        i = e;
+      }
+    }
+    for (int i = 0; i < N; ++i)
+      for (int k = near; k < S; ++k) {
+        const int l = labels.at<int>(k, i);
+        if (l != 0) thickness[l] = std::max(thickness[l], double(std::min(radial.at<float>(k, i), lateral.at<float>(k, i))));
+      }
+  }
+  constexpr double kMaxVesselSection = 600;  // mm²: the IVC (2.4 × 1.6 cm) or the aorta cut obliquely
   Detection best;
   best.shadowed_fraction = double(shadowed) / N;
   double best_score = -1e300;
   for (int l = 1; l < n; ++l) {
-    const Acc& c = acc[l];
+    if (near_area[l] > 1e-9 && acc[l].area <= kMaxVesselSection) continue;  // a great vessel
+    if (thickness[l] > ap.max_thickness_mm) continue;                       // too wide for the vessel
+    const Acc& c = near_area[l] > 1e-9 ? far[l] : acc[l];
     if (c.area < ap.min_area_mm2 || c.area > ap.max_area_mm2) continue;
     const double dep = c.dep / c.area, lat = c.lat / c.area;
     if (dep < ap.min_depth_mm || dep > ap.max_depth_mm) continue;

@@ -19,6 +19,8 @@ struct OrganAppearance {
   bool bone = false;                // bright surface with a shadow beneath
   bool anechoic = false;            // must have tissue beneath (fluid, not shadow)
   bool fill_holes = false;          // kidney: the bright sinus is part of the organ
+  double max_thickness_mm = 1e9;    // vessels are tubes: no wider than this in any direction
+  bool off_spine = false;           // reject fluid lying on a bone surface (the aorta and IVC on the vertebrae)
 };
 // Appearance prior of a catalog organ; throws russ::Error for an unknown one.
 OrganAppearance organ_appearance(const std::string& organ);

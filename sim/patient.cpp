@@ -374,9 +374,9 @@ Patient Patient::generate(uint64_t seed) {
   return P;
 }
 
-void Patient::add_obscuring_gas(Organ target, Position p) {
+void Patient::add_obscuring_gas(Organ target, Position p, bool fixed) {
   remove_obscuring_gas();
-  if (organ_is_bone(target)) return;
+  if (organ_is_bone(target) && !fixed) return;
   const Vec3 c = organ_center(target);
   // Nearest skin point that is not against the bed in this position.
   const Rigid B = body_to_world(p);
@@ -390,17 +390,18 @@ void Patient::add_obscuring_gas(Organ target, Position p) {
     if (d < best) best = d, skin = sp;
   }
   const Vec3 dir = (skin - c).normalized();
-  const Vec3 gc = c + dir * (0.45 * best);
+  const Vec3 gc = c + dir * ((organ_is_bone(target) ? 0.97 : 0.45) * best);
   Vec3 helper = std::abs(dir.y()) < 0.9 ? Vec3::UnitY() : Vec3::UnitX();
   Mat3 A;
   A.col(2) = dir;
   A.col(0) = helper.cross(dir).normalized();
   A.col(1) = dir.cross(A.col(0));
-  shapes_.push_back({Ellipsoid::make(gc, Vec3(0.045, 0.06, 0.008), A), Tissue::Gas, Organ::Bowel, 35, 0.0, 0.0, true});
+  const Vec3 radii = fixed ? Vec3(0.08, 0.16, 0.008) : Vec3(0.045, 0.06, 0.008);
+  shapes_.push_back({Ellipsoid::make(gc, radii, A), Tissue::Gas, Organ::Bowel, 35, 0.0, 0.0, true, fixed});
 }
 
 void Patient::remove_obscuring_gas() {
-  shapes_.erase(std::remove_if(shapes_.begin(), shapes_.end(), [](const Shape& s) { return s.obscuring; }),
+  shapes_.erase(std::remove_if(shapes_.begin(), shapes_.end(), [](const Shape& s) { return s.obscuring && !s.fixed; }),
                 shapes_.end());
 }
 

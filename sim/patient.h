@@ -28,6 +28,7 @@ struct Shape {
   double resp_gain = 0.0;    // fraction of the diaphragm's craniocaudal excursion this shape follows
   double spread = 0.0;       // craniocaudal shift (m) when the patient raises the arms (ribs only)
   bool obscuring = false;    // the bowel-gas pocket of the obscured-target case
+  bool fixed = false;        // ... that stays when the patient changes position (the hidden-target case)
 };
 
 struct PatientTraits {
@@ -65,7 +66,9 @@ class Patient {
   Rigid body_to_world(Position p) const;
 
   // Adds a bowel-gas sheet between `target` and the nearest skin reachable in `p` (the obscured-target case).
-  void add_obscuring_gas(Organ target, Position p);
+  // A gas pocket between the target and the nearest free skin in position p. `fixed`: a larger pocket that
+  // does not move away when the position changes (bone targets: air trapped under a dressing on the skin).
+  void add_obscuring_gas(Organ target, Position p, bool fixed = false);
   void remove_obscuring_gas();
 
  private:

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "common/error.h"
+#include "sim/anatomy.h"
 
 namespace russ::sim {
 
@@ -23,8 +24,22 @@ Instruction instruction_from_name(const std::string& n) {
 
 World::World(uint64_t seed, Position initial, Organ target)
     : seed_(seed), patient_(Patient::generate(seed)), target_(target), rng_(seed ^ 0xA5A5F00DULL),
-      position_(initial), initial_(initial), move_p_(patient_.traits().move_p) {
-  if (patient_.traits().gas_obscures_target) patient_.add_obscuring_gas(target, initial);
+      position_(initial), initial_(initial), move_p_(patient_.traits().move_p),
+      exam_rng_(seed ^ (0xC2B2AE3D27D4EB4FULL * (uint64_t(target) + 1))) {
+  restless_ = exam_rng_.bernoulli(0.06);
+  prone_refusal_ = exam_rng_.bernoulli(0.12);
+  hidden_ = exam_rng_.bernoulli(0.01);
+  if (restless_) move_p_ = 0.8;
+  if (hidden_)  // over the spine: under the skin of the back, where every spine guideline scans
+    patient_.add_obscuring_gas(target, organ_is_bone(target) ? Position::Prone : initial, /*fixed=*/true);
+  // Bowel gas over the target, per examination (gas over the aorta says nothing about gas over the
+  // bladder), for targets whose window crosses gas-filled bowel: the great vessels, the gallbladder
+  // (duodenum, colon), the appendix, the stomach and the spleen (splenic flexure). Cleared by a change of
+  // position. The patient's own draw (traits().gas_obscures_target) is kept for the stream but not used.
+  const bool bowel_window = target == Organ::Aorta || target == Organ::Ivc || target == Organ::Gallbladder ||
+                            target == Organ::Appendix || target == Organ::Stomach || target == Organ::Spleen;
+  const bool gas = exam_rng_.bernoulli(0.07);
+  if (!hidden_ && bowel_window && gas) patient_.add_obscuring_gas(target, initial);
   // Start at a random phase of the breathing cycle.
   time_ = rng_.uniform(0, patient_.traits().resp_period_s);
 }
@@ -61,8 +76,13 @@ PatientReply World::instruct(Instruction ins, double duration_s) {
       r.words = "The patient is breathing normally.";
       break;
     case Instruction::HoldStill:
-      move_p_ *= 0.1;
-      r.words = "The patient is lying still.";
+      if (restless_) {  // pain or a tremor: the request barely helps
+        move_p_ = std::max(0.6, move_p_ * 0.9);
+        r.words = "The patient says they will try, but finds it hard to keep still.";
+      } else {
+        move_p_ *= 0.1;
+        r.words = "The patient is lying still.";
+      }
       break;
     case Instruction::ArmsUp:
       arms_up_ = true;
@@ -78,7 +98,11 @@ PatientReply World::instruct(Instruction ins, double duration_s) {
                           : ins == Instruction::LieSupine ? Position::Supine
                                                           : Position::Prone;
       time_ += 10.0;
-      if (to != position_) {
+      if (to == Position::Prone && to != position_ && prone_refusal_ && prone_requests_++ == 0) {
+        r.complied = false;  // turning face down is hard for some patients: the first request fails
+        r.words = "The patient tries to turn over but is still lying " + std::string(position_name(position_)) +
+                  " and asks for a moment.";
+      } else if (to != position_) {
         position_ = to;
         moved_ = {};
         patient_.remove_obscuring_gas();  // the gas pocket moves away with the change of position
@@ -105,7 +129,8 @@ int World::draw_movement(int frames) {
 
 void World::apply_movement() {
   const double ang = rng_.uniform(0, 6.2831853);
-  const double mag = rng_.uniform(0.006, 0.014);
+  double mag = rng_.uniform(0.006, 0.014);
+  if (restless_) mag *= 0.3;  // a restless patient fidgets (2–4 mm) rather than shifting on the bed
   Rigid m;
   m.t = Vec3(mag * std::cos(ang), mag * std::sin(ang), 0);
   m.R = axis_angle(Vec3::UnitZ(), rng_.normal(0, 0.02));

@@ -1,7 +1,12 @@
 // World — the simulated examination room around one patient: the clock, respiration (free breathing,
 // breath hold on instruction, holds that fail or end early), the patient's position on the bed, spoken
 // instructions and their answers, and spontaneous movement. Deterministic per seed: every random draw comes
-// from the world's own stream in call order.
+// from the world's own stream in call order. Rare per-examination events come from a second stream keyed by
+// (seed, target) so that they are independent across guidelines: a restless patient who cannot keep still
+// even when asked (6 %; they fidget by a few millimetres), a patient who does not manage to turn face down at the first request (12 %), and
+// a target hidden for the whole examination by a fixed gas-filled loop or, over the spine, air trapped
+// under a dressing (1 %) — the examinations that genuinely fail — and bowel gas over targets seen through
+// bowel (7 %, cleared by a change of position).
 #pragma once
 
 #include <cstdint>
@@ -40,6 +45,8 @@ class World {
   bool holding_breath(double t) const { return hold_ && t >= hold_start_ && t <= hold_until_; }
   double hold_until() const { return hold_until_; }
   bool arms_up() const { return arms_up_; }
+  bool restless() const { return restless_; }
+  bool target_hidden() const { return hidden_; }
 
   PatientReply instruct(Instruction ins, double duration_s);
   // Whether the patient moves during a sweep of `frames` frames: the frame index at which, or -1.
@@ -61,6 +68,11 @@ class World {
   bool arms_up_ = false;
   double move_p_;
   Rigid moved_ = {};
+  Rng exam_rng_;               // per-examination rare events (see above)
+  bool restless_ = false;
+  bool hidden_ = false;
+  bool prone_refusal_ = false;
+  int prone_requests_ = 0;
 };
 
 }  // namespace russ::sim
