@@ -127,6 +127,36 @@ class Lockstep {
   int alive_ = 0;
 };
 
+// Runs job(i, policy) for i in [0, n) on `workers` threads, each with its own fork of the policy; the first
+// error stops the other workers after their current job and is rethrown.
+void run_on_forks(const ForkablePolicy& forkable, int workers, size_t n,
+                  const std::function<void(size_t, rt::Policy&)>& job, ProgressBar& bar, long bar_step_of_job = 1) {
+  std::atomic<size_t> next{0};
+  std::mutex bar_m;
+  long finished = 0;
+  std::vector<std::thread> pool;
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(workers));
+  for (int w = 0; w < workers; ++w)
+    pool.emplace_back([&, w] {
+      try {
+        std::unique_ptr<rt::Policy> copy = forkable.fork();
+        for (size_t i = next++; i < n; i = next++) {
+          job(i, *copy);
+          if (bar_step_of_job == 0) continue;  // the job updates the bar itself
+          std::lock_guard<std::mutex> lk(bar_m);
+          finished += bar_step_of_job;
+          bar.update(finished);
+        }
+      } catch (...) {
+        errors[static_cast<size_t>(w)] = std::current_exception();
+        next = n;
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
 // One closed-loop episode; a scan error (a history the bookkeeping cannot follow) is a failed episode.
 EpisodeResult closed_loop_episode(const Handbook& hb, const Guideline& g, uint64_t seed, rt::Policy& policy,
                                   const rt::EpisodeOptions& eo) {
@@ -157,10 +187,12 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
   eo.max_steps = opt.max_episode_steps;
   EvalRun run;
   BatchPolicy* batched = dynamic_cast<BatchPolicy*>(&policy);
+  const ForkablePolicy* forkable = dynamic_cast<const ForkablePolicy*>(&policy);
   const size_t batch = batched ? static_cast<size_t>(std::max(1, opt.batch_size)) : 1;
 
-  // Step-wise accuracy on expert histories: collect every (history, reference) first, then ask in batches of
-  // similar length. Latency per step is the batch's wall time divided by its size when batched.
+  // Step-wise accuracy on expert histories: collect every (history, reference) first; then either forks answer
+  // whole episodes in order (parallel mode: prefix cache, each call timed), or batches of similar length are
+  // asked at once (latency per step = the batch's wall time divided by its size).
   if (opt.step_seeds > 0) {
     struct Item {
       rt::History history;
@@ -186,12 +218,42 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
         }
       }
     }
-    std::vector<size_t> order(items.size());
+    std::vector<StepResult> results(items.size());
+    ProgressBar bar("step-wise", static_cast<long>(items.size()));
+    auto score = [&](size_t i, const std::string& response, double secs) {
+      Item& it = items[i];
+      StepResult r = score_step(hb.catalog, it.reference, response);
+      r.guideline = it.meta.guideline;
+      r.episode = it.meta.episode;
+      r.step = it.meta.step;
+      r.latency_s = secs;
+      results[i] = std::move(r);
+    };
+    if (forkable && opt.closed_loop == "parallel" && opt.workers > 1) {
+      // One episode's prompts are prefixes of each other: a fork answers them in order, so its prefix cache
+      // prefills only each step's new tokens, and the latency is each call's own.
+      std::vector<std::pair<size_t, size_t>> episodes;  // [begin, end) of items
+      for (size_t i = 0; i < items.size(); ++i)
+        if (i == 0 || items[i].meta.episode != items[i - 1].meta.episode) episodes.emplace_back(i, i + 1);
+        else episodes.back().second = i + 1;
+      std::mutex m;
+      long done_items = 0;
+      run_on_forks(*forkable, opt.workers, episodes.size(), [&](size_t e, rt::Policy& copy) {
+        for (size_t i = episodes[e].first; i < episodes[e].second; ++i) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const std::string response = copy.respond(items[i].history);
+          score(i, response, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+          std::lock_guard<std::mutex> lk(m);
+          bar.update(++done_items);
+        }
+      }, bar, 0);
+      bar.finish();
+      run.steps = std::move(results);
+    }
+    std::vector<size_t> order(run.steps.empty() ? items.size() : 0);
     for (size_t i = 0; i < order.size(); ++i) order[i] = i;
     std::stable_sort(order.begin(), order.end(),
                      [&](size_t a, size_t b) { return items[a].history.steps.size() < items[b].history.steps.size(); });
-    std::vector<StepResult> results(items.size());
-    ProgressBar bar("step-wise", static_cast<long>(items.size()));
     for (size_t b0 = 0; b0 < order.size(); b0 += batch) {
       const size_t b1 = std::min(order.size(), b0 + batch);
       std::vector<const rt::History*> hs;
@@ -202,19 +264,13 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       else
         for (const rt::History* h : hs) responses.push_back(policy.respond(*h));
       const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      for (size_t i = b0; i < b1; ++i) {
-        Item& it = items[order[i]];
-        StepResult r = score_step(hb.catalog, it.reference, responses.at(i - b0));
-        r.guideline = it.meta.guideline;
-        r.episode = it.meta.episode;
-        r.step = it.meta.step;
-        r.latency_s = secs / static_cast<double>(b1 - b0);
-        results[order[i]] = std::move(r);
-      }
+      for (size_t i = b0; i < b1; ++i) score(order[i], responses.at(i - b0), secs / static_cast<double>(b1 - b0));
       bar.update(static_cast<long>(b1));
     }
-    bar.finish();
-    run.steps = std::move(results);
+    if (!order.empty()) {
+      bar.finish();
+      run.steps = std::move(results);
+    }
   }
 
   // Closed-loop success: the policy drives the simulator.
@@ -224,30 +280,10 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       for (int s = 0; s < opt.success_seeds; ++s) jobs.emplace_back(g, opt.first_seed + 1000 + static_cast<uint64_t>(s));
     run.episodes.resize(jobs.size());
     ProgressBar bar("closed-loop", static_cast<long>(jobs.size()));
-    const ForkablePolicy* forkable = dynamic_cast<const ForkablePolicy*>(&policy);
     if (forkable && opt.closed_loop == "parallel" && opt.workers > 1) {
-      std::atomic<size_t> next{0};
-      std::mutex bar_m;
-      long finished = 0;
-      std::vector<std::thread> pool;
-      std::vector<std::exception_ptr> errors(static_cast<size_t>(opt.workers));
-      for (int w = 0; w < opt.workers; ++w)
-        pool.emplace_back([&, w] {
-          try {
-            std::unique_ptr<rt::Policy> copy = forkable->fork();
-            for (size_t i = next++; i < jobs.size(); i = next++) {
-              run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, *copy, eo);
-              std::lock_guard<std::mutex> lk(bar_m);
-              bar.update(++finished);
-            }
-          } catch (...) {
-            errors[static_cast<size_t>(w)] = std::current_exception();
-            next = jobs.size();  // the other workers stop after their current episode
-          }
-        });
-      for (auto& t : pool) t.join();
-      for (auto& e : errors)
-        if (e) std::rethrow_exception(e);
+      run_on_forks(*forkable, opt.workers, jobs.size(), [&](size_t i, rt::Policy& copy) {
+        run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, copy, eo);
+      }, bar);
     } else if (batched && opt.closed_loop == "lockstep" && batch > 1) {
       Lockstep ls(*batched);
       ls.run(jobs.size(), static_cast<int>(batch), [&](size_t i, rt::Policy& proxy) {

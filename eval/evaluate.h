@@ -42,9 +42,10 @@ struct EvalOptions {
   uint64_t first_seed = 90000;          // seeds first_seed.. (step-wise) and first_seed + 1000.. (closed loop)
   int max_episode_steps = 40;
   int batch_size = 16;  // step-wise histories per batched call (BatchPolicy)
-  // Closed loop: "parallel" = `workers` episodes at once on forks (ForkablePolicy; each step prefills only its
-  // new tokens); "lockstep" = batch_size live episodes answered by one batched call per round (BatchPolicy);
-  // a policy with neither runs one episode at a time.
+  // "parallel" = `workers` episodes at once on forks (ForkablePolicy; each step prefills only its new tokens),
+  // for the step-wise episodes and the closed loop; "lockstep" = step-wise prompts in batches of batch_size
+  // and batch_size live closed-loop episodes answered by one batched call per round (BatchPolicy); a policy
+  // with neither answers one history at a time.
   std::string closed_loop = "parallel";
   int workers = 2;
 };

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <memory>
 
 #include "eval/evaluate.h"
 #include "runtime/expert.h"
@@ -86,6 +88,46 @@ TEST(Evaluate, BatchedLockstepEvaluationEqualsOneAtATime) {
   const EvalRun b = evaluate_policy(handbook(), expert, o);
   // Several live episodes were answered by one call, and nothing else changed.
   EXPECT_GT(*std::max_element(batched.sizes.begin(), batched.sizes.end()), 1u);
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  for (size_t i = 0; i < a.steps.size(); ++i) {
+    EXPECT_EQ(a.steps[i].episode, b.steps[i].episode);
+    EXPECT_EQ(a.steps[i].step, b.steps[i].step);
+    EXPECT_EQ(a.steps[i].correct, b.steps[i].correct);
+  }
+  ASSERT_EQ(a.episodes.size(), b.episodes.size());
+  for (size_t i = 0; i < a.episodes.size(); ++i) {
+    EXPECT_EQ(a.episodes[i].seed, b.episodes[i].seed);
+    EXPECT_EQ(a.episodes[i].success, b.episodes[i].success);
+    EXPECT_EQ(a.episodes[i].steps, b.episodes[i].steps);
+  }
+}
+
+// The expert as a forkable policy: every fork counts the histories it answered.
+class ForkableExpert : public rt::Policy, public ForkablePolicy {
+ public:
+  explicit ForkableExpert(std::shared_ptr<std::atomic<int>> forks) : forks_(std::move(forks)) {}
+  std::string name() const override { return "forkable-expert"; }
+  std::string respond(const rt::History& h) override { return expert_.respond(h); }
+  std::unique_ptr<rt::Policy> fork() const override {
+    ++*forks_;
+    return std::make_unique<ForkableExpert>(forks_);
+  }
+
+ private:
+  std::shared_ptr<std::atomic<int>> forks_;
+  rt::ExpertPolicy expert_;
+};
+
+TEST(Evaluate, ParallelWorkersOnForksEqualOneAtATime) {
+  EvalOptions o = small_options();
+  o.success_seeds = 3;
+  o.workers = 2;
+  auto forks = std::make_shared<std::atomic<int>>(0);
+  ForkableExpert parallel(forks);
+  const EvalRun a = evaluate_policy(handbook(), parallel, o);
+  EXPECT_EQ(forks->load(), 4) << "two workers for the step-wise episodes, two for the closed loop";
+  rt::ExpertPolicy expert;
+  const EvalRun b = evaluate_policy(handbook(), expert, o);
   ASSERT_EQ(a.steps.size(), b.steps.size());
   for (size_t i = 0; i < a.steps.size(); ++i) {
     EXPECT_EQ(a.steps[i].episode, b.steps[i].episode);
