@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 
@@ -47,6 +48,26 @@ std::string new_id(const char* prefix) {
   return buf;
 }
 
+// A FIFO lock: clients get the model in the order they asked for it (std::mutex lets one starve).
+class TicketLock {
+ public:
+  void lock() {
+    std::unique_lock<std::mutex> l(mu_);
+    const uint64_t mine = next_++;
+    cv_.wait(l, [&] { return serving_ == mine; });
+  }
+  void unlock() {
+    std::lock_guard<std::mutex> l(mu_);
+    ++serving_;
+    cv_.notify_all();
+  }
+
+ private:
+  std::mutex mu_;
+  std::condition_variable cv_;
+  uint64_t next_ = 0, serving_ = 0;
+};
+
 }  // namespace
 
 struct OpenAIServer::Impl {
@@ -54,7 +75,7 @@ struct OpenAIServer::Impl {
   const ToolCatalog& catalog;
   ServerOptions opt;
   httplib::Server svr;
-  std::mutex engine_mu;
+  TicketLock engine_mu;
   mutable std::mutex stats_mu;
   std::vector<double> latencies;
   std::set<std::string> tool_names;
@@ -179,7 +200,7 @@ struct OpenAIServer::Impl {
       if (stream_out) *stream_out = stream;
       CompletionOutput out;
       {
-        std::lock_guard<std::mutex> lock(engine_mu);
+        std::lock_guard<TicketLock> lock(engine_mu);
         try {
           out = engine.complete(r);
         } catch (const Error& e) {

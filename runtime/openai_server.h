@@ -6,7 +6,8 @@
 //   GET  /health
 // Binds 127.0.0.1 unless told otherwise, optional API key (Authorization: Bearer), limits on request size,
 // message count and max_tokens; concurrent clients are served by a thread pool and the engine is called
-// under one lock (one model, serialised). Malformed requests get a 4xx OpenAI-style error, never a crash.
+// under one FIFO lock (one model, serialised, first come first served). Malformed requests get a 4xx
+// OpenAI-style error, never a crash.
 // Torch-free: the model is behind ChatEngine (runtime/bundle_model.h implements it).
 #pragma once
 
