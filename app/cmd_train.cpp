@@ -1,10 +1,11 @@
-// russ train sft|base — thin front ends over trainer/sft.h and trainer/base.h: read the config, run (or resume)
-// the loop, print a summary.
+// russ train sft|base|ppo — thin front ends over trainer/sft.h, trainer/base.h and trainer/ppo.h: read the config,
+// run (or resume) the loop, print a summary.
 #include <cstdio>
 
 #include "app/commands.h"
 #include "common/config.h"
 #include "trainer/base.h"
+#include "trainer/ppo.h"
 #include "trainer/sft.h"
 
 namespace russ::app {
@@ -59,6 +60,33 @@ void register_train(CLI::App& app) {
     std::printf("base corpus: %d + %d synthetic episodes, tokenizer %s\n", cfg.train_episodes, cfg.val_episodes,
                 sft.tokenizer.c_str());
     print_result(base_out, trainer::train_sft(sft, base_opt));
+  });
+
+  auto* ppo = t->add_subcommand("ppo", "PPO with a fresh LoRA r8 + value head on the SFT model over tool-call rollouts (configs/ppo.json)");
+  static std::string ppo_config = "configs/ppo.json", ppo_out;
+  static trainer::PpoOptions ppo_opt;
+  static bool ppo_dump = false;
+  ppo->add_option("--config", ppo_config, "PPO config JSON")->check(CLI::ExistingFile);
+  ppo->add_option("--out", ppo_out, "Run directory (metrics.jsonl, checkpoints/, adapter/, model/, value_head.safetensors)");
+  ppo->add_flag("--resume", ppo_opt.resume, "Continue from the newest checkpoint in --out");
+  ppo->add_option("--stop-after", ppo_opt.stop_after_step, "Stop after this PPO step (as a killed run would)");
+  ppo->add_flag("--dump-config", ppo_dump, "Print the resolved config and exit");
+  ppo->callback([] {
+    const trainer::PpoConfig cfg = trainer::load_ppo_config(ppo_config);
+    if (ppo_dump) {
+      std::printf("%s\n", trainer::to_json(cfg).dump(2).c_str());
+      return;
+    }
+    if (ppo_out.empty()) throw CLI::RequiredError("--out");
+    ppo_opt.out_dir = ppo_out;
+    ppo_opt.handbook_dir = handbook_dir();
+    const trainer::PpoResult r = trainer::train_ppo(cfg, ppo_opt);
+    const double first = r.scores.empty() ? 0 : r.scores.front(), last = r.scores.empty() ? 0 : r.scores.back();
+    std::printf("train ppo %s: %d steps%s, %zu contexts (%zu over max_prompt_tokens), mean score first %.3f last %.3f, "
+                "eval score %.3f, %.1f s (%.1f s/step), rollout %.1f tokens/s\n",
+                ppo_out.c_str(), r.steps, r.stopped_early ? " (stopped early)" : "", r.contexts, r.skipped_contexts, first, last,
+                r.eval_score, r.wall_s, r.step_s, r.rollout_tokens_per_s);
+    if (!r.model_dir.empty()) std::printf("model: %s\n", r.model_dir.c_str());
   });
 }
 

@@ -11,9 +11,6 @@
 
 #include <time.h>
 
-#include <ATen/core/Generator.h>
-#include <ATen/CPUGeneratorImpl.h>
-
 #include "common/error.h"
 #include "common/files.h"
 #include "common/progress.h"
@@ -22,6 +19,7 @@
 #include "model/runtime.h"
 #include "trainer/distributed.h"
 #include "trainer/packing.h"
+#include "trainer/run_files.h"
 
 namespace russ::trainer {
 
@@ -91,14 +89,6 @@ struct DataPosition {
   int64_t epoch = 0;
   int64_t cursor = 0;  // next index into the epoch's permutation
 };
-
-std::vector<size_t> epoch_order(size_t n, uint64_t seed, int64_t epoch) {
-  std::vector<size_t> order(n);
-  for (size_t i = 0; i < n; ++i) order[i] = i;
-  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(epoch) + 1);
-  std::shuffle(order.begin(), order.end(), rng);
-  return order;
-}
 
 // The micro-batches (episode indices) of the next optimiser step; advances `pos`.
 std::vector<std::vector<size_t>> next_step_batches(const SftConfig& cfg, size_t n, DataPosition& pos,
@@ -171,33 +161,6 @@ double validation_loss(model::CausalLM& net, const std::vector<PackedEpisode>& v
   return total[1] > 0 ? total[0] / total[1] : 0.0;
 }
 
-// ---- metrics -------------------------------------------------------------------------------------------
-
-// Appends JSON lines; on resume keeps only the lines up to the resumed step, so the file matches the run.
-class MetricsLog {
- public:
-  MetricsLog(const std::string& path, int resumed_step) : path_(path) {
-    std::string kept;
-    if (resumed_step > 0 && file_exists(path)) {
-      for (const auto& line : text::split(read_file(path), '\n')) {
-        if (text::trim(line).empty()) continue;
-        const json j = json::parse(line, nullptr, false);
-        if (!j.is_discarded() && j.value("step", 0) <= resumed_step) kept += line + "\n";
-      }
-    }
-    write_file_atomic(path, kept);
-    out_.open(path, std::ios::app);
-  }
-  void write(const json& j) {
-    out_ << j.dump() << "\n";
-    out_.flush();
-  }
-
- private:
-  std::string path_;
-  std::ofstream out_;
-};
-
 // ---- checkpoints ---------------------------------------------------------------------------------------
 
 struct TrainerState {
@@ -205,12 +168,6 @@ struct TrainerState {
   DataPosition pos;
   double last_loss = 0, val_loss = -1;
 };
-
-std::string step_dir_name(int step) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "step-%06d", step);
-  return buf;
-}
 
 void save_model_files(model::CausalLM& net, const SftConfig& cfg, const model::Tokenizer& tok, const std::string& dir,
                       bool merged_model) {
@@ -231,27 +188,16 @@ void save_model_files(model::CausalLM& net, const SftConfig& cfg, const model::T
 
 void save_checkpoint(const std::string& run_dir, const SftConfig& cfg, const TrainerState& st, model::CausalLM& net,
                      const std::vector<torch::Tensor>& params, torch::optim::AdamW& optim, const model::Tokenizer& tok) {
-  const std::string root = run_dir + "/checkpoints";
-  const std::string final_dir = root + "/" + step_dir_name(st.step);
-  const std::string tmp = root + "/.tmp-" + step_dir_name(st.step);
-  fs::remove_all(tmp);
-  make_dirs(tmp);
+  const std::string tmp = begin_checkpoint(run_dir, st.step);
   torch::save(params, tmp + "/trainable.pt");
   torch::save(optim, tmp + "/optimizer.pt");
-  torch::save(at::detail::getDefaultCPUGenerator().get_state(), tmp + "/rng.pt");
+  save_rng_state(tmp + "/rng.pt");
   save_model_files(net, cfg, tok, tmp, /*merged_model=*/false);
   write_file_atomic(tmp + "/config.json", to_json(cfg).dump(2) + "\n");
   const json state = {{"step", st.step},           {"epoch", st.pos.epoch},  {"cursor", st.pos.cursor},
                       {"last_loss", st.last_loss}, {"val_loss", st.val_loss}, {"format", "russ-sft-checkpoint-v1"}};
   write_file_atomic(tmp + "/trainer_state.json", state.dump(2) + "\n");  // written last: marks the checkpoint complete
-  fs::remove_all(final_dir);
-  fs::rename(tmp, final_dir);
-  // Keep the newest keep_checkpoints.
-  std::vector<std::string> dirs;
-  for (const auto& e : fs::directory_iterator(root))
-    if (e.is_directory() && text::starts_with(e.path().filename().string(), "step-")) dirs.push_back(e.path().string());
-  std::sort(dirs.begin(), dirs.end());
-  for (size_t i = 0; i + cfg.keep_checkpoints < dirs.size(); ++i) fs::remove_all(dirs[i]);
+  publish_checkpoint(run_dir, st.step, cfg.keep_checkpoints);
 }
 
 TrainerState restore_checkpoint(const std::string& dir, const std::vector<torch::Tensor>& params,
@@ -276,10 +222,7 @@ TrainerState restore_checkpoint(const std::string& dir, const std::vector<torch:
     }
   }
   torch::load(optim, dir + "/optimizer.pt");
-  torch::Tensor rng;
-  torch::load(rng, dir + "/rng.pt");
-  at::Generator gen = at::detail::getDefaultCPUGenerator();
-  gen.set_state(rng);
+  load_rng_state(dir + "/rng.pt");
   return st;
 }
 

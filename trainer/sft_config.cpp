@@ -5,9 +5,7 @@
 
 namespace russ::trainer {
 
-namespace {
-
-void read_lora(ConfigReader& r, model::LoraConfig& c) {
+void read_lora_config(ConfigReader& r, model::LoraConfig& c) {
   r.optional("r", c.r);
   r.optional("alpha", c.alpha);
   r.optional("dropout", c.dropout);
@@ -16,17 +14,23 @@ void read_lora(ConfigReader& r, model::LoraConfig& c) {
   if (c.r <= 0) r.error("r", "LoRA rank must be positive");
 }
 
-void read_template(ConfigReader& r, ChatTemplateConfig& c) {
+void read_chat_template_config(ConfigReader& r, ChatTemplateConfig& c) {
   r.one_of("form", c.form, {"compact", "full"});
   r.optional("max_history_turns", c.max_history_turns);
+}
+
+nlohmann::json lora_to_json(const model::LoraConfig& c) {
+  return {{"r", c.r}, {"alpha", c.alpha}, {"dropout", c.dropout}, {"target_modules", c.target_modules}, {"use_rslora", c.use_rslora}};
+}
+
+nlohmann::json chat_template_to_json(const ChatTemplateConfig& c) {
+  return {{"form", c.form}, {"max_history_turns", c.max_history_turns}};
 }
 
 std::string absolute_path(const std::string& p) {
   if (p.empty()) return p;
   return std::filesystem::absolute(p).lexically_normal().string();
 }
-
-}  // namespace
 
 void read_config(ConfigReader& r, SftConfig& c) {
   r.accept("_comment");
@@ -37,7 +41,7 @@ void read_config(ConfigReader& r, SftConfig& c) {
   if (r.has("lora")) {
     ConfigReader sub = r.child("lora");
     r.accept("lora");
-    read_lora(sub, c.lora);
+    read_lora_config(sub, c.lora);
     sub.finish();
   }
   r.required("train_data", c.train_data);
@@ -45,7 +49,7 @@ void read_config(ConfigReader& r, SftConfig& c) {
   if (r.has("chat_template")) {
     ConfigReader sub = r.child("chat_template");
     r.accept("chat_template");
-    read_template(sub, c.chat_template);
+    read_chat_template_config(sub, c.chat_template);
     sub.finish();
   }
   r.optional("max_seq_len", c.max_seq_len);
@@ -89,11 +93,10 @@ nlohmann::json to_json(const SftConfig& c) {
           {"init_config", c.init_config},
           {"tokenizer", c.tokenizer},
           {"use_lora", c.use_lora},
-          {"lora", {{"r", c.lora.r}, {"alpha", c.lora.alpha}, {"dropout", c.lora.dropout},
-                    {"target_modules", c.lora.target_modules}, {"use_rslora", c.lora.use_rslora}}},
+          {"lora", lora_to_json(c.lora)},
           {"train_data", c.train_data},
           {"val_data", c.val_data},
-          {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
+          {"chat_template", chat_template_to_json(c.chat_template)},
           {"max_seq_len", c.max_seq_len},
           {"val_max_episodes", c.val_max_episodes},
           {"max_steps", c.max_steps},

@@ -58,4 +58,11 @@ nlohmann::json to_json(const SftConfig& c);
 // config holds them absolute.
 SftConfig load_sft_config(const std::string& path);
 
+// Pieces every trainer config shares (the "lora" and "chat_template" sections, path resolution).
+void read_lora_config(ConfigReader& r, model::LoraConfig& c);
+void read_chat_template_config(ConfigReader& r, ChatTemplateConfig& c);
+nlohmann::json lora_to_json(const model::LoraConfig& c);
+nlohmann::json chat_template_to_json(const ChatTemplateConfig& c);
+std::string absolute_path(const std::string& p);  // "" stays ""
+
 }  // namespace russ::trainer

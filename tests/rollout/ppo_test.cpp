@@ -1,0 +1,307 @@
+// PPO parity and behaviour tests: GAE, whitening, reward placement, KL estimators and the KL controller against
+// hand-computed reference formulas; at the first step the ratio is 1 and the KL 0; the mean reward rises on an easy
+// task; a run stopped after step k and resumed reproduces the uninterrupted run; the run directory layout; the
+// config is strict and the shipped configs parse.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "common/config.h"
+#include "common/error.h"
+#include "common/files.h"
+#include "common/text.h"
+#include "model/checkpoint.h"
+#include "tests/rollout/fixture.h"
+#include "trainer/ppo.h"
+
+namespace russ::trainer {
+namespace {
+
+namespace fs = std::filesystem;
+using russ::testing::ppo_fixture;
+
+torch::Tensor t2(const std::vector<std::vector<float>>& rows) {
+  std::vector<torch::Tensor> r;
+  for (const auto& x : rows) r.push_back(torch::tensor(x));
+  return torch::stack(r);
+}
+
+TEST(Ppo, GaeEqualsTheReferenceRecursionOnHandMadeCases) {
+  // gamma = lam = 1: advantages are the reward-to-go minus the value.
+  {
+    const auto [a, ret] = gae(t2({{0, 0, 1}}), t2({{0.5, 0.2, 0.1}}), t2({{1, 1, 1}}), 1.0, 1.0);
+    EXPECT_NEAR(a[0][0].item<float>(), 0.5, 1e-6);
+    EXPECT_NEAR(a[0][1].item<float>(), 0.8, 1e-6);
+    EXPECT_NEAR(a[0][2].item<float>(), 0.9, 1e-6);
+    for (int t = 0; t < 3; ++t) EXPECT_NEAR(ret[0][t].item<float>(), 1.0, 1e-6);
+  }
+  // General gamma / lam, two rows of different lengths: compare with the recursion written out in doubles.
+  const double g = 0.9, l = 0.8;
+  const std::vector<std::vector<float>> r = {{0.1f, -0.2f, 0.3f, 1.0f}, {0.5f, -1.0f, 0.f, 0.f}};
+  const std::vector<std::vector<float>> v = {{0.4f, 0.3f, -0.1f, 0.2f}, {0.7f, 0.6f, 9.f, 9.f}};  // 9: padding
+  const std::vector<int> len = {4, 2};
+  torch::Tensor mask = torch::zeros({2, 4});
+  for (int i = 0; i < 2; ++i) mask[i].narrow(0, 0, len[i]).fill_(1);
+  const auto [a, ret] = gae(t2(r), t2(v), mask, g, l);
+  for (int i = 0; i < 2; ++i) {
+    double next_a = 0;
+    for (int t = len[i] - 1; t >= 0; --t) {
+      const double next_v = t + 1 < len[i] ? v[i][t + 1] : 0.0;
+      const double delta = r[i][t] + g * next_v - v[i][t];
+      next_a = delta + g * l * next_a;
+      EXPECT_NEAR(a[i][t].item<float>(), next_a, 1e-5) << i << "," << t;
+      EXPECT_NEAR(ret[i][t].item<float>(), next_a + v[i][t], 1e-5);
+    }
+    for (int t = len[i]; t < 4; ++t) {
+      EXPECT_EQ(a[i][t].item<float>(), 0.f) << "padding has no advantage";
+      EXPECT_EQ(ret[i][t].item<float>(), 0.f);
+    }
+  }
+}
+
+TEST(Ppo, WhiteningUsesTheMaskedMeanAndUnbiasedVarianceAndZeroesPadding) {
+  const torch::Tensor x = t2({{1, 2, 3}, {4, 100, -50}});
+  const torch::Tensor mask = t2({{1, 1, 1}, {1, 0, 0}});
+  const std::vector<double> kept = {1, 2, 3, 4};
+  const double mean = 2.5;
+  double ss = 0;
+  for (double k : kept) ss += (k - mean) * (k - mean);
+  const double var = ss / 3.0;  // Bessel
+  EXPECT_NEAR(masked_mean(x, mask).item<double>(), mean, 1e-6);
+  EXPECT_NEAR(masked_var(x, mask).item<double>(), var, 1e-5);
+  const torch::Tensor w = masked_whiten(x, mask);
+  EXPECT_NEAR(w[0][0].item<double>(), (1 - mean) / std::sqrt(var + 1e-8), 1e-5);
+  EXPECT_NEAR(w[1][0].item<double>(), (4 - mean) / std::sqrt(var + 1e-8), 1e-5);
+  EXPECT_EQ(w[1][1].item<float>(), 0.f);
+  EXPECT_EQ(w[1][2].item<float>(), 0.f);
+  const torch::Tensor w2 = masked_whiten(x, mask, /*shift_mean=*/false);
+  EXPECT_NEAR(w2[0][0].item<double>(), (1 - mean) / std::sqrt(var + 1e-8) + mean, 1e-5);
+}
+
+TEST(Ppo, TheScoreSitsOnTheLastResponseTokenAndTheKlPenaltyOnEveryResponseToken) {
+  const torch::Tensor mask = t2({{1, 1, 1, 0}, {1, 0, 0, 0}});
+  const torch::Tensor kl = t2({{0.1f, 0.2f, 0.3f, 7.f}, {0.5f, 7.f, 7.f, 7.f}});  // 7: padding, must not count
+  const torch::Tensor r = shaped_rewards(kl * mask, torch::tensor(std::vector<float>{2.f, -1.f}), mask, 0.5);
+  EXPECT_NEAR(r[0][0].item<float>(), -0.05, 1e-6);
+  EXPECT_NEAR(r[0][1].item<float>(), -0.10, 1e-6);
+  EXPECT_NEAR(r[0][2].item<float>(), -0.15 + 2.0, 1e-6);
+  EXPECT_EQ(r[0][3].item<float>(), 0.f);
+  EXPECT_NEAR(r[1][0].item<float>(), -0.25 - 1.0, 1e-6);
+  for (int t = 1; t < 4; ++t) EXPECT_EQ(r[1][t].item<float>(), 0.f);
+}
+
+TEST(Ppo, KlEstimatorsAndTheAdaptiveControllerFollowTheirFormulas) {
+  const torch::Tensor lp = t2({{-1.0f, -2.0f}}), ref = t2({{-1.5f, -1.0f}}), mask = t2({{1, 1}});
+  const torch::Tensor k1 = kl_per_token(lp, ref, mask, "k1"), k3 = kl_per_token(lp, ref, mask, "k3");
+  EXPECT_NEAR(k1[0][0].item<float>(), 0.5, 1e-6);
+  EXPECT_NEAR(k1[0][1].item<float>(), -1.0, 1e-6);
+  EXPECT_NEAR(k3[0][0].item<float>(), std::exp(-0.5) - 1 + 0.5, 1e-6);
+  EXPECT_NEAR(k3[0][1].item<float>(), std::exp(1.0) - 1 - 1.0, 1e-5);
+  AdaptiveKlController c{0.1, 6.0, 100.0};
+  c.update(12.0, 10);  // error clipped to +0.2
+  EXPECT_NEAR(c.value, 0.1 * (1 + 0.2 * 10 / 100.0), 1e-12);
+  c.update(5.4, 10);  // error -0.1
+  EXPECT_NEAR(c.value, 0.1 * 1.02 * (1 - 0.1 * 0.1), 1e-12);
+}
+
+PpoConfig tiny_config() {
+  PpoConfig c;
+  c.policy_model = ppo_fixture().policy;
+  c.train_data = ppo_fixture().train;
+  c.val_data = ppo_fixture().val;
+  c.handbook = ppo_fixture().handbook;
+  c.lora.r = 4;
+  c.lora.alpha = 8;
+  c.batch_size = 8;
+  c.generation_batch = 8;
+  c.micro_batch = 4;
+  c.max_new_tokens = 48;
+  c.temperature = 1.0;
+  c.max_think_chars = 6;
+  c.num_ppo_epochs = 2;
+  c.num_mini_batches = 2;
+  c.max_steps = 4;
+  c.lr = 1e-2;
+  c.value_lr = 1e-2;
+  c.lr_schedule = "constant";
+  c.checkpoint_every = 2;
+  c.eval_contexts = 2;
+  c.bf16_autocast = false;
+  return c;
+}
+
+std::vector<nlohmann::json> read_jsonl(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  for (const auto& line : text::split(read_file(path), '\n'))
+    if (!text::trim(line).empty()) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+std::vector<nlohmann::json> step_lines(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  for (const auto& j : read_jsonl(path))
+    if (j.contains("objective/kl")) out.push_back(j);
+  return out;
+}
+
+PpoOptions options(const std::string& dir) {
+  PpoOptions o;
+  o.out_dir = dir;
+  o.progress = false;
+  return o;
+}
+
+TEST(Ppo, AtTheFirstStepTheRatioIsOneAndTheKlZero) {
+  PpoConfig c = tiny_config();
+  c.max_steps = 1;
+  c.num_ppo_epochs = 1;
+  c.num_mini_batches = 1;
+  c.micro_batch = 8;  // the minibatch is the scoring batch: the same rows, the same padding
+  c.val_data.clear();
+  const std::string dir = russ::testing::temp_dir("first_step");
+  PpoOptions o = options(dir);
+  o.save_final = false;
+  train_ppo(c, o);
+  const auto lines = step_lines(dir + "/metrics.jsonl");
+  ASSERT_EQ(lines.size(), 1u);
+  const auto& m = lines[0];
+  EXPECT_EQ(m["objective/kl"].get<double>(), 0.0);
+  EXPECT_EQ(m["objective/non_score_reward"].get<double>(), 0.0);
+  EXPECT_NEAR(m["val/ratio"].get<double>(), 1.0, 1e-6);
+  EXPECT_LT(m["val/ratio_var"].get<double>(), 1e-10);
+  EXPECT_LT(m["policy/approxkl_avg"].get<double>(), 1e-12);
+  EXPECT_EQ(m["policy/clipfrac_avg"].get<double>(), 0.0);
+  for (const char* key : {"objective/scores", "objective/entropy", "objective/rlhf_reward", "loss/policy_avg", "loss/value_avg",
+                          "val/clipfrac_avg", "policy/entropy_avg", "val/num_eos_tokens", "lr", "episode", "eps", "time/rollout",
+                          "time/update", "rollout/tokens_per_s"})
+    EXPECT_TRUE(m.contains(key)) << key;
+  EXPECT_GT(m["objective/entropy"].get<double>(), 0.0);
+}
+
+TEST(Ppo, MeanRewardRisesOnAnEasyTask) {
+  // Every context's reference is finish{status: success}; a random policy picks one of the catalog's six tools
+  // (constrained decoding), so the mean reward starts near -0.5 and rises as the policy learns to pick finish.
+  PpoConfig c = tiny_config();
+  c.max_steps = 12;
+  c.batch_size = 32;
+  c.generation_batch = 16;
+  c.micro_batch = 8;
+  c.max_new_tokens = 160;
+  c.max_think_chars = 0;
+  c.lr = 3e-2;
+  c.num_ppo_epochs = 2;
+  c.num_mini_batches = 2;
+  c.checkpoint_every = 0;
+  c.kl_coef = 0.01;
+  c.val_data.clear();
+  const std::string dir = russ::testing::temp_dir("learns");
+  PpoOptions o = options(dir);
+  o.save_final = false;
+  const PpoResult r = train_ppo(c, o);
+  ASSERT_EQ(r.scores.size(), 12u);
+  double first = 0, last = 0;
+  for (int i = 0; i < 3; ++i) {
+    first += r.scores[i] / 3;
+    last += r.scores[9 + i] / 3;
+  }
+  std::string all;
+  for (double s : r.scores) all += text::fmt_num(s, 3) + " ";
+  EXPECT_GT(last, first + 0.25) << "mean dense reward per step: " << all;
+}
+
+TEST(Ppo, ResumeAfterStopReproducesTheUninterruptedRunAndWritesTheRunLayout) {
+  const PpoConfig c = tiny_config();
+  const std::string full = russ::testing::temp_dir("full"), cut = russ::testing::temp_dir("cut");
+  const PpoResult a = train_ppo(c, options(full));
+  ASSERT_EQ(a.steps, 4);
+  PpoOptions stop = options(cut);
+  stop.stop_after_step = 3;  // checkpoint at 2: step 3 is redone after the resume
+  const PpoResult b1 = train_ppo(c, stop);
+  EXPECT_TRUE(b1.stopped_early);
+  PpoOptions resume = options(cut);
+  resume.resume = true;
+  const PpoResult b2 = train_ppo(c, resume);
+  EXPECT_EQ(b2.steps, 4);
+
+  const auto la = step_lines(full + "/metrics.jsonl"), lb = step_lines(cut + "/metrics.jsonl");
+  ASSERT_EQ(la.size(), 4u);
+  ASSERT_EQ(lb.size(), 4u);
+  for (size_t i = 0; i < 4; ++i)
+    for (const char* key : {"objective/scores", "objective/kl", "objective/kl_coef", "loss/policy_avg", "loss/value_avg", "grad_norm"})
+      EXPECT_NEAR(la[i][key].get<double>(), lb[i][key].get<double>(), 1e-6) << "step " << i + 1 << " " << key;
+  const auto ta = model::load_safetensors(full + "/adapter/adapter_model.safetensors");
+  const auto tb = model::load_safetensors(cut + "/adapter/adapter_model.safetensors");
+  ASSERT_EQ(ta.size(), tb.size());
+  for (const auto& [name, t] : ta) EXPECT_LT((t - tb.at(name)).abs().max().item<double>(), 1e-6) << name;
+  const auto va = model::load_safetensors(full + "/value_head.safetensors");
+  const auto vb = model::load_safetensors(cut + "/value_head.safetensors");
+  ASSERT_TRUE(va.count("v_head.summary.weight"));
+  EXPECT_EQ(va.at("v_head.summary.weight").sizes(), (std::vector<int64_t>{1, 32}));
+  EXPECT_LT((va.at("v_head.summary.weight") - vb.at("v_head.summary.weight")).abs().max().item<double>(), 1e-6);
+
+  // Layout: the PEFT adapter (rank from the config), the merged model with its tokenizer, the resolved config.
+  const auto ac = nlohmann::json::parse(read_file(full + "/adapter/adapter_config.json"));
+  EXPECT_EQ(ac["r"].get<int>(), 4);
+  EXPECT_TRUE(file_exists(full + "/model/config.json"));
+  EXPECT_TRUE(file_exists(full + "/model/tokenizer.model"));
+  EXPECT_TRUE(file_exists(full + "/model/model.safetensors"));
+  EXPECT_EQ(nlohmann::json::parse(read_file(full + "/config.json"))["batch_size"].get<int>(), 8);
+  EXPECT_TRUE(file_exists(full + "/checkpoints/step-000004/trainer_state.json"));
+  EXPECT_TRUE(file_exists(full + "/checkpoints/step-000004/config.json"));
+  // The merged model equals policy + adapter: its logits differ from the starting policy's.
+  auto merged = model::load_pretrained(full + "/model", {"cpu", "float32"});
+  auto start = model::load_pretrained(c.policy_model, {"cpu", "float32"});
+  auto with_adapter = model::load_pretrained(c.policy_model, {"cpu", "float32"});
+  model::load_peft_adapter(with_adapter, full + "/adapter");
+  torch::NoGradGuard ng;
+  const torch::Tensor ids = torch::arange(1, 20).view({1, 19});
+  const torch::Tensor lm = merged->forward(ids), ls = start->forward(ids), la2 = with_adapter->forward(ids);
+  EXPECT_LT((lm - la2).abs().max().item<double>(), 1e-4);
+  EXPECT_GT((lm - ls).abs().max().item<double>(), 1e-4);
+  // Evaluation lines on the validation contexts.
+  bool has_eval = false;
+  for (const auto& j : read_jsonl(full + "/metrics.jsonl")) has_eval |= j.contains("eval/scores");
+  EXPECT_TRUE(has_eval);
+}
+
+TEST(Ppo, ResumeWithoutACheckpointIsAnError) {
+  PpoOptions o = options(russ::testing::temp_dir("no_ckpt"));
+  o.resume = true;
+  EXPECT_THROW(train_ppo(tiny_config(), o), Error);
+}
+
+TEST(PpoConfig, UnknownKeysAndContradictionsAreRejected) {
+  const std::string dir = russ::testing::temp_dir("config");
+  auto parse = [&](const std::string& body) {
+    write_file_atomic(dir + "/c.json", body);
+    return load_ppo_config(dir + "/c.json");
+  };
+  EXPECT_NO_THROW(parse(R"({"policy_model": "m", "train_data": "t.jsonl"})"));
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t.jsonl", "learning_rate": 1})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m"})"), Error);  // step mode needs train_data
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "kl_estimator": "k2"})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "batch_size": 1})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "lora": {"r": 8, "dropout": 0.1}})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "lora": {"rank": 8}})"), Error);
+  const PpoConfig d = parse(R"({"policy_model": "m", "train_data": "t.jsonl"})");
+  EXPECT_EQ(d.lora.r, 8);
+  EXPECT_EQ(d.num_ppo_epochs, 4);
+  EXPECT_DOUBLE_EQ(d.lam, 0.95);
+  EXPECT_DOUBLE_EQ(d.cliprange, 0.2);
+  EXPECT_DOUBLE_EQ(d.vf_coef, 0.1);
+  EXPECT_TRUE(fs::path(d.policy_model).is_absolute());
+  // The resolved config reads back to the same config.
+  write_file_atomic(dir + "/resolved.json", to_json(d).dump(2));
+  EXPECT_EQ(to_json(load_ppo_config(dir + "/resolved.json")), to_json(d));
+}
+
+TEST(PpoConfig, TheShippedConfigsParse) {
+  for (const char* name : {"ppo.json", "ppo_quick.json"}) {
+    const std::string path = std::string(RUSS_SOURCE_DIR) + "/configs/" + name;
+    EXPECT_NO_THROW(load_ppo_config(path)) << path;
+  }
+}
+
+}  // namespace
+}  // namespace russ::trainer

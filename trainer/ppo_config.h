@@ -1,0 +1,90 @@
+// PpoConfig — every knob of one PPO run (the paper's RL stage), read strictly from JSON (unknown keys rejected
+// with file:line, contradictions rejected) and written back resolved into the run directory and every
+// checkpoint. Defaults follow TRL's PPOConfig (trl/experimental/ppo, see ../shared/research/ppo_anchors.md §1.2)
+// except where LoRA or this task says otherwise (each such default says why).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/config.h"
+#include "datasets/chat_template.h"
+#include "model/transformer.h"
+
+namespace russ::trainer {
+
+struct PpoConfig {
+  // Model: the SFT model merged into the base (an HF directory with tokenizer.model, e.g. RUN/sft/model); a
+  // fresh LoRA on every linear layer; the reference policy is the same network with the adapter off.
+  std::string policy_model;
+  model::LoraConfig lora = {8, 16.0, 0.0, {"q_proj", "k_proj", "v_proj", "o_proj", "gate_proj", "up_proj", "down_proj"}, false};
+
+  // Data / environment.
+  std::string mode = "step";        // "step": trace contexts, one response each (the paper); "episode": closed loop
+  std::string train_data;           // step mode: trace JSONL (RUN/dataset/train.jsonl)
+  std::string val_data;             // optional trace JSONL: eval/scores of greedy responses every eval_every steps
+  std::string handbook;             // "" = the handbook the russ binary uses (tools.json scores; episode mode guidelines)
+  std::vector<std::string> guidelines;  // episode mode: guideline ids; empty = the handbook's train split
+  int max_episode_steps = 40;       // episode mode
+  int episodes_per_step = 2;        // episode mode: simulated examinations per PPO step (batch_size is then a cap)
+  ChatTemplateConfig chat_template;
+  int max_prompt_tokens = 4096;     // longer contexts are left out (0 = no limit)
+
+  // Rollout (TRL: temperature 0.7, top_k 0, top_p 1; response_length 53 is too short for a tool call).
+  int batch_size = 16;              // responses per PPO step
+  int generation_batch = 8;         // prompts per generate() call
+  int max_new_tokens = 160;
+  double temperature = 0.7;
+  int top_k = 0;
+  double top_p = 1.0;
+  bool constrained = true;
+  int max_think_chars = 400;
+  double missing_eos_penalty = 0.0; // > 0: subtracted from the score of responses without end-of-turn (TRL)
+
+  // PPO (TRL defaults).
+  int num_ppo_epochs = 4;
+  int num_mini_batches = 1;
+  int micro_batch = 4;              // sequences per forward/backward inside a minibatch (memory, not maths)
+  double gamma = 1.0;
+  double lam = 0.95;
+  double cliprange = 0.2;
+  double cliprange_value = 0.2;
+  double vf_coef = 0.1;
+  double entropy_coef = 0.0;        // TRL has no entropy bonus; entropy is tracked either way
+  std::string kl_estimator = "k1";  // "k1": logp - ref; "k3": (r - 1) - log r with r = ref/p
+  double kl_coef = 0.05;            // initial coefficient of the per-token KL penalty in the reward
+  bool adaptive_kl = true;          // Ziegler et al. controller (legacy TRL adap_kl_ctrl): target / horizon
+  double kl_target = 6.0;
+  double kl_horizon = 10000.0;
+  bool whiten_rewards = false;
+
+  // Optimisation. LoRA wants ~10x the full fine-tuning LR (TRL 3e-6 -> 3e-5; "LoRA Without Regret"); the
+  // fresh value head learns at 10x that (critic/actor LR ratio of verl and OpenRLHF).
+  int max_steps = 50;
+  double lr = 3e-5;
+  double value_lr = 3e-4;
+  std::string lr_schedule = "linear";  // "linear" decay to 0 over max_steps (TRL's default) | "constant"
+  int warmup_steps = 0;
+  double weight_decay = 0.0;
+  double beta1 = 0.9, beta2 = 0.999, eps = 1e-8;
+  double grad_clip = 1.0;           // 0 = off
+  bool bf16_autocast = true;
+  uint64_t seed = 1;
+
+  // Bookkeeping.
+  int log_every = 1;
+  int eval_every = 0;               // 0 = only at the end (when val_data is given)
+  int eval_contexts = 32;           // validation contexts scored per evaluation
+  int checkpoint_every = 10;        // 0 = only at the end
+  int keep_checkpoints = 2;
+};
+
+void read_config(ConfigReader& r, PpoConfig& c);
+nlohmann::json to_json(const PpoConfig& c);
+// Paths relative to the working directory become absolute in the resolved config.
+PpoConfig load_ppo_config(const std::string& path);
+
+}  // namespace russ::trainer

@@ -1,0 +1,80 @@
+// Run-directory plumbing (see run_files.h).
+#include "trainer/run_files.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <random>
+#include <vector>
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <ATen/core/Generator.h>
+#include <torch/torch.h>
+
+#include "common/files.h"
+#include "common/text.h"
+
+namespace russ::trainer {
+
+namespace fs = std::filesystem;
+
+MetricsLog::MetricsLog(const std::string& path, int resumed_step) {
+  std::string kept;
+  if (resumed_step > 0 && file_exists(path)) {
+    for (const auto& line : text::split(read_file(path), '\n')) {
+      if (text::trim(line).empty()) continue;
+      const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+      if (!j.is_discarded() && j.value("step", 0) <= resumed_step) kept += line + "\n";
+    }
+  }
+  write_file_atomic(path, kept);
+  out_.open(path, std::ios::app);
+}
+
+void MetricsLog::write(const nlohmann::json& j) {
+  out_ << j.dump() << "\n";
+  out_.flush();
+}
+
+std::vector<size_t> epoch_order(size_t n, uint64_t seed, int64_t epoch) {
+  std::vector<size_t> order(n);
+  for (size_t i = 0; i < n; ++i) order[i] = i;
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(epoch) + 1);
+  std::shuffle(order.begin(), order.end(), rng);
+  return order;
+}
+
+std::string step_dir_name(int step) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "step-%06d", step);
+  return buf;
+}
+
+std::string begin_checkpoint(const std::string& run_dir, int step) {
+  const std::string tmp = run_dir + "/checkpoints/.tmp-" + step_dir_name(step);
+  fs::remove_all(tmp);
+  make_dirs(tmp);
+  return tmp;
+}
+
+void publish_checkpoint(const std::string& run_dir, int step, int keep) {
+  const std::string root = run_dir + "/checkpoints";
+  const std::string final_dir = root + "/" + step_dir_name(step);
+  fs::remove_all(final_dir);
+  fs::rename(root + "/.tmp-" + step_dir_name(step), final_dir);
+  std::vector<std::string> dirs;
+  for (const auto& e : fs::directory_iterator(root))
+    if (e.is_directory() && text::starts_with(e.path().filename().string(), "step-")) dirs.push_back(e.path().string());
+  std::sort(dirs.begin(), dirs.end());
+  for (size_t i = 0; i + static_cast<size_t>(keep) < dirs.size(); ++i) fs::remove_all(dirs[i]);
+}
+
+void save_rng_state(const std::string& path) { torch::save(at::detail::getDefaultCPUGenerator().get_state(), path); }
+
+void load_rng_state(const std::string& path) {
+  torch::Tensor rng;
+  torch::load(rng, path);
+  at::Generator gen = at::detail::getDefaultCPUGenerator();
+  gen.set_state(rng);
+}
+
+}  // namespace russ::trainer
