@@ -187,9 +187,11 @@ TEST(SftConfig, RejectsUnknownKeysAndContradictions) {
 
 TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const std::string configs = std::string(RUSS_TEST_DATA) + "/../../configs";
-  for (const char* f : {"sft.json", "sft_short.json"}) {
+  // The embedded default is fully fine-tuned (configs/sft.json, docs/notes/issue-6.md); LoRA r16 stays configured.
+  for (const auto& [f, lora] : std::vector<std::pair<std::string, bool>>{
+           {"sft.json", false}, {"quick_sft.json", false}, {"sft_short.json", true}}) {
     const SftConfig c = load_sft_config(configs + "/" + f);
-    EXPECT_TRUE(c.use_lora) << f;
+    EXPECT_EQ(c.use_lora, lora) << f;
     EXPECT_EQ(c.lora.r, 16) << f;
   }
   const BaseConfig b = load_config<BaseConfig>(configs + "/base.json");
