@@ -11,6 +11,7 @@ add_library(russ_datasets
   rationale.cpp
   trace.cpp
   synthetic_tasks.cpp
+  augment.cpp
   builder.cpp
 )
 target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines russ_runtime PRIVATE PkgConfig::HTTPLIB)

@@ -32,6 +32,13 @@ void read_config(ConfigReader& r, TeacherConfig& c) {
   read_config(r, c.client);  // the client keys sit beside "enabled"
 }
 
+static void read_config(ConfigReader& r, AugmentConfig& c) {
+  r.optional("fraction", c.fraction);
+  r.optional("spread", c.spread);
+  if (c.fraction < 0 || c.fraction > 1) r.error("fraction", "fraction must be in [0, 1]");
+  if (c.spread <= 0 || c.spread >= 1) r.error("spread", "spread must be in (0, 1)");
+}
+
 static void read_config(ConfigReader& r, ChatTemplateConfig& c) {
   r.one_of("form", c.form, {"compact", "full"});
   r.optional("max_history_turns", c.max_history_turns);
@@ -51,6 +58,7 @@ void read_config(ConfigReader& r, DatasetConfig& c) {
   r.optional("allow_heldout", c.allow_heldout);
   r.optional("workers", c.workers);
   if (c.workers < 1 || c.workers > 64) r.error("workers", "workers must be in [1, 64]");
+  r.section("augment", c.augment);
   r.section("chat_template", c.chat_template);
   r.section("teacher", c.teacher);
   if (c.seeds_per_guideline < 1) r.error("seeds_per_guideline", "seeds_per_guideline must be >= 1");
@@ -73,6 +81,7 @@ json to_json(const DatasetConfig& c) {
           {"workers", c.workers},
           {"only_successful", c.only_successful},
           {"allow_heldout", c.allow_heldout},
+          {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}}},
           {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
           {"teacher", teacher}};
 }
@@ -202,12 +211,28 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
 
   // The base seeds' examinations are independent: scan them on `workers` threads first (the expert and the
   // simulator are per episode), then assemble in guideline/seed order so the output never depends on it.
+  // Value augmentation: a share of the training episodes runs on a copy of its guideline with redrawn
+  // numbers (text and annotation together); the copies live here for the whole build.
+  std::map<std::pair<std::string, uint64_t>, std::pair<Guideline, json>> redrawn;
+  auto episode_guideline = [&](const Guideline* g, uint64_t seed) -> const Guideline* {
+    if (g->split != "train" || !augment_episode(cfg.augment, g->id, seed)) return g;
+    auto key = std::make_pair(g->id, seed);
+    auto it = redrawn.find(key);
+    if (it == redrawn.end()) {
+      std::vector<ValueChange> changes;
+      Guideline copy = augment_values(*g, hb.catalog, seed, cfg.augment.spread, &changes);
+      json ch = json::array();
+      for (const auto& c : changes) ch.push_back({{"step", c.step}, {"key", c.key}, {"from", c.from}, {"to", c.to}});
+      it = redrawn.emplace(key, std::make_pair(std::move(copy), std::move(ch))).first;
+    }
+    return &it->second.first;
+  };
   ProgressBar bar("dataset", static_cast<long>(guidelines.size()) * cfg.seeds_per_guideline);
   long done = 0;
   const size_t per_g = static_cast<size_t>(cfg.seeds_per_guideline);
   std::vector<std::pair<const Guideline*, uint64_t>> base_jobs;
   for (const Guideline* g : guidelines)
-    for (size_t k = 0; k < per_g; ++k) base_jobs.emplace_back(g, cfg.first_seed + k);
+    for (size_t k = 0; k < per_g; ++k) base_jobs.emplace_back(episode_guideline(g, cfg.first_seed + k), cfg.first_seed + k);
   std::vector<rt::ScanOutcome> scanned = scan_parallel(hb, base_jobs, cfg.workers, [&](const Guideline& g) {
     bar.update(++done, g.id);
   });
@@ -226,7 +251,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
       if (top_up && topped.count(seed) == 0) {  // the next `workers` top-up seeds at once
         std::vector<std::pair<const Guideline*, uint64_t>> jobs;
         for (int k = 0; k < cfg.workers && i + k < cfg.seeds_per_guideline + cfg.coverage_top_up_seeds; ++k)
-          jobs.emplace_back(g, seed + static_cast<uint64_t>(k));
+          jobs.emplace_back(episode_guideline(g, seed + static_cast<uint64_t>(k)), seed + static_cast<uint64_t>(k));
         std::vector<rt::ScanOutcome> outs = scan_parallel(hb, jobs, cfg.workers, [](const Guideline&) {});
         for (size_t k = 0; k < jobs.size(); ++k) topped[jobs[k].second] = std::move(outs[k]);
       }
@@ -245,10 +270,12 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
       ep.split = g->split;
       ep.seed = seed;
       ep.query = query;
-      ep.guideline_text = g->render();
+      const Guideline* eg = episode_guideline(g, seed);
+      ep.guideline_text = eg->render();
+      if (eg != g) ep.values_redrawn = redrawn.at({g->id, seed}).second;
       ep.tools = hb.catalog.openai_tools();
       ep.success = success;
-      GuidelineWorkflow wf(*g);
+      GuidelineWorkflow wf(*eg);
       ObservationVars vars;
       StepDecision d = wf.start(vars);
       for (const rt::StepRecord& rec : out.episode.history.steps) {
@@ -342,6 +369,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
                   {"branches", branches},
                   {"per_guideline", per_guideline},
                   {"teacher", cfg.teacher.enabled ? tstats.to_json() : json(nullptr)},
+                  {"augment", {{"fraction", cfg.augment.fraction}, {"spread", cfg.augment.spread}, {"redrawn_guideline_copies", redrawn.size()}}},
                   {"leakage", leak.to_json()}};
   for (const Guideline* g : guidelines) rep.manifest["guidelines"].push_back(g->id);
 

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/config.h"
+#include "datasets/augment.h"
 #include "datasets/chat_template.h"
 #include "datasets/openai_client.h"
 #include "guidelines/handbook.h"
@@ -35,6 +36,7 @@ struct DatasetConfig {
   bool only_successful = false;     // drop episodes the expert failed (their steps are still correct references)
   bool allow_heldout = false;       // build an evaluation trace set on held-out guidelines (never for training)
   int workers = 2;                  // threads scanning the base seeds (the output does not depend on it)
+  AugmentConfig augment;            // redrawn argument values on a share of the training episodes
   ChatTemplateConfig chat_template;
   TeacherConfig teacher;
 };

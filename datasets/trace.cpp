@@ -33,6 +33,7 @@ std::vector<json> episode_records(const TraceEpisode& ep, const ChatTemplate& tm
                  {"template", tmpl.version()},
                  {"query", ep.query},
                  {"episode_success", ep.success}};
+    if (!ep.values_redrawn.is_null()) meta["values_redrawn"] = ep.values_redrawn;
     out.push_back({{"messages", messages}, {"tools", ep.tools}, {"metadata", meta}});
   }
   return out;

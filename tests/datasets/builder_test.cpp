@@ -7,6 +7,7 @@
 #include "common/files.h"
 #include "datasets/builder.h"
 #include "datasets/trace.h"
+#include "tests/support/handbook.h"
 #include "reward/protocol.h"
 
 using namespace russ;
@@ -14,10 +15,7 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 namespace {
-const Handbook& handbook() {
-  static const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
-  return hb;
-}
+const Handbook& handbook() { return russ::testing::default_handbook(); }
 DatasetConfig small() {
   DatasetConfig c;
   c.guidelines = {"kidney_right_flank", "bladder_suprapubic"};

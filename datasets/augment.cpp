@@ -1,0 +1,134 @@
+// Implementation of the value augmentation of training guidelines.
+#include "datasets/augment.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+namespace russ {
+
+using nlohmann::json;
+
+namespace {
+
+uint64_t fnv1a(const std::string& s, uint64_t h = 1469598103934665603ull) {
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * (1.0 / 9007199254740992.0); }
+
+// Decimals of a number as the guideline writes it: 40 → 0, 2.5 → 1, 0.45 → 2.
+int decimals_of(double v) {
+  for (int d = 0; d <= 3; ++d) {
+    const double p = std::pow(10.0, d);
+    if (std::fabs(std::round(v * p) - v * p) < 1e-9) return d;
+  }
+  return 3;
+}
+
+std::string format_value(double v, int decimals) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, v);
+  return buf;
+}
+
+bool is_digit(char c) { return c >= '0' && c <= '9'; }
+
+// Positions where `num` occurs in `s` as a whole number (not part of 140, 4.05 or 1.5e3).
+std::vector<size_t> number_positions(const std::string& s, const std::string& num) {
+  std::vector<size_t> at;
+  for (size_t p = s.find(num); p != std::string::npos; p = s.find(num, p + 1)) {
+    const size_t e = p + num.size();
+    if (p > 0 && (is_digit(s[p - 1]) || s[p - 1] == '.' || s[p - 1] == '-')) continue;
+    if (e < s.size() && (is_digit(s[e]) || (s[e] == '.' && e + 1 < s.size() && is_digit(s[e + 1])))) continue;
+    at.push_back(p);
+  }
+  return at;
+}
+
+std::string replace_number(std::string s, const std::string& from, const std::string& to) {
+  const auto at = number_positions(s, from);
+  for (auto it = at.rbegin(); it != at.rend(); ++it) s.replace(*it, from.size(), to);
+  return s;
+}
+
+// Upper bound the safety supervisor and the catalog allow for this argument of this call.
+double upper_bound(const std::string& key, const ToolCall& call, const ToolSpec* spec) {
+  double hi = 1e9;
+  if (spec) {
+    const json& props = spec->parameters_json.value("properties", json::object());
+    if (props.contains(key) && props[key].contains("maximum")) hi = props[key]["maximum"].get<double>();
+  }
+  if (key.find("force") != std::string::npos) hi = std::min(hi, 24.0);
+  if (key == "speed_mm_s" && call.arguments.value("target", "") == "trajectory") hi = std::min(hi, 45.0);
+  if (key == "min_confidence") hi = std::min(hi, 0.9);
+  return hi;
+}
+
+double lower_bound(const std::string& key, const ToolSpec* spec) {
+  double lo = 0;
+  if (spec) {
+    const json& props = spec->parameters_json.value("properties", json::object());
+    if (props.contains(key) && props[key].contains("minimum")) lo = props[key]["minimum"].get<double>();
+  }
+  if (key == "min_confidence") lo = std::max(lo, 0.2);
+  return lo;
+}
+
+}  // namespace
+
+bool augment_episode(const AugmentConfig& cfg, const std::string& guideline_id, uint64_t seed) {
+  if (cfg.fraction <= 0) return false;
+  std::mt19937_64 rng(fnv1a(guideline_id + "#pick", seed * 0x9E3779B97F4A7C15ull + 1));
+  return uniform01(rng) < cfg.fraction;
+}
+
+Guideline augment_values(const Guideline& g, const ToolCatalog& catalog, uint64_t seed, double spread,
+                         std::vector<ValueChange>* changes) {
+  Guideline out = g;
+  std::mt19937_64 rng(fnv1a(g.id + "#values", seed));
+  for (GuidelineStep& st : out.steps) {
+    if (!st.call.arguments.is_object()) continue;
+    const ToolSpec* spec = catalog.find(st.call.name);
+    // The step's numeric arguments as the text writes them; ambiguous ones (two keys with one value, or a
+    // value the text states twice or not at all) are left alone.
+    std::vector<std::pair<std::string, double>> nums;
+    for (auto it = st.call.arguments.begin(); it != st.call.arguments.end(); ++it)
+      if (it.value().is_number()) nums.emplace_back(it.key(), it.value().get<double>());
+    for (const auto& [key, v] : nums) {
+      const int dec = decimals_of(v);
+      const std::string text = format_value(v, dec);
+      if (number_positions(st.text, text).size() != 1) continue;
+      const bool shared = std::count_if(nums.begin(), nums.end(), [&](const auto& o) {
+                            return o.first != key && format_value(o.second, decimals_of(o.second)) == text;
+                          }) > 0;
+      if (shared) continue;
+      const double lo = lower_bound(key, spec), hi = upper_bound(key, st.call, spec);
+      const ScoredKey* sk = spec ? spec->scored(key) : nullptr;
+      const double tol = sk && sk->match == MatchKind::Numeric ? sk->tolerance : 0.0;
+      const double p = std::pow(10.0, dec);
+      double nv = v;
+      for (int attempt = 0; attempt < 32; ++attempt) {
+        double c = v * (1.0 - spread + 2.0 * spread * uniform01(rng));
+        c = std::round(c * p) / p;
+        c = std::clamp(c, lo, hi);
+        if (std::fabs(c - v) < 0.5 / p || c <= 0) continue;
+        nv = c;
+        if (std::fabs(c - v) > tol) break;  // prefer a value the reward tells apart from the original
+      }
+      if (nv == v) continue;
+      const std::string new_text = format_value(nv, dec);
+      st.text = replace_number(st.text, text, new_text);
+      for (auto it = st.call.arguments.begin(); it != st.call.arguments.end(); ++it)
+        if (it.value().is_string()) it.value() = replace_number(it.value().get<std::string>(), text, new_text);
+      if (dec == 0 && st.call.arguments[key].is_number_integer()) st.call.arguments[key] = static_cast<int64_t>(nv);
+      else st.call.arguments[key] = nv;
+      if (changes) changes->push_back({st.id, key, v, nv});
+    }
+  }
+  return out;
+}
+
+}  // namespace russ

@@ -1,0 +1,36 @@
+// Value augmentation of training guidelines: a copy of a guideline whose numeric call arguments (speeds,
+// forces, thresholds, tolerances, durations) are redrawn, in the step text and the annotation together, so
+// that traces teach the model to copy values from the guideline it reads instead of memorising the ten
+// training guidelines' numbers (docs/notes/issue-6.md, Session 3). Held-out guidelines are never touched.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "guidelines/guideline.h"
+
+namespace russ {
+
+struct AugmentConfig {
+  double fraction = 0.0;  // share of episodes (per guideline and seed, deterministic) on a redrawn copy
+  double spread = 0.3;    // a value v is redrawn uniformly in [v(1-spread), v(1+spread)], rounded like v
+};
+
+struct ValueChange {
+  std::string step, key;  // step id and argument name
+  double from = 0, to = 0;
+};
+
+// True when (guideline, seed) is one of the `fraction` of episodes that get a redrawn copy.
+bool augment_episode(const AugmentConfig& cfg, const std::string& guideline_id, uint64_t seed);
+
+// A copy of `g` with every numeric argument whose value its step text states exactly once (and no other
+// argument of the step shares) redrawn with the given spread, deterministically from `seed`. The new value
+// keeps the original's decimals, differs from it, stays inside the catalog's minimum/maximum and the safety
+// limits the supervisor enforces (contact speed <= 45 mm/s, forces <= 24 N), and replaces the number in the
+// step text and in the call's string arguments (a spoken message that says "10 seconds"). `changes` lists them.
+Guideline augment_values(const Guideline& g, const ToolCatalog& catalog, uint64_t seed, double spread,
+                         std::vector<ValueChange>* changes = nullptr);
+
+}  // namespace russ

@@ -1,0 +1,126 @@
+// Tests of the value augmentation of training guidelines: redrawn numbers change in the step text and the
+// annotation together, stay in the catalog's and the supervisor's limits, are deterministic per seed, and a
+// build with augmentation writes traces whose call values are the ones the guideline text states.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <sstream>
+
+#include "common/files.h"
+#include "datasets/augment.h"
+#include "datasets/builder.h"
+#include "datasets/trace.h"
+#include "tests/support/handbook.h"
+
+using namespace russ;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+const Handbook& handbook() { return russ::testing::default_handbook(); }
+
+// A build of one guideline's first seeds, every episode on a redrawn copy, into a fresh temp directory.
+DatasetConfig redraw_all(const std::string& guideline, int seeds, std::string& out) {
+  DatasetConfig c;
+  c.guidelines = {guideline};
+  c.seeds_per_guideline = seeds;
+  c.val_fraction = 0.0;
+  c.coverage_top_up_seeds = 0;
+  c.augment.fraction = 1.0;
+  out = (fs::temp_directory_path() / ("russ_augment_" + guideline)).string();
+  fs::remove_all(out);
+  return c;
+}
+}  // namespace
+
+TEST(Augment, RedrawsNumbersInTextAndCallTogetherWithinLimits) {
+  const Guideline& g = handbook().get("aorta_abdominal");
+  std::vector<ValueChange> changes;
+  const Guideline a = augment_values(g, handbook().catalog, 7, 0.3, &changes);
+  ASSERT_GE(changes.size(), 5u);  // capture speed, sweep speed and force, contact (3), refine (2)
+  for (const ValueChange& c : changes) {
+    const int k = a.step_index(c.step);
+    ASSERT_GE(k, 0);
+    const GuidelineStep& st = a.steps[static_cast<size_t>(k)];
+    const GuidelineStep& orig = g.steps[static_cast<size_t>(k)];
+    EXPECT_NE(c.from, c.to) << c.key;
+    EXPECT_DOUBLE_EQ(orig.call.arguments[c.key].get<double>(), c.from);
+    EXPECT_DOUBLE_EQ(st.call.arguments[c.key].get<double>(), c.to);
+    EXPECT_NE(st.text, orig.text);
+    EXPECT_LE(std::fabs(c.to - c.from), 0.3 * c.from + 0.5) << c.key;  // + rounding to the original's decimals
+    if (c.key.find("force") != std::string::npos) EXPECT_LE(c.to, 24.0);
+    if (c.key == "min_confidence") EXPECT_LE(c.to, 0.9);
+  }
+  // the rendered guideline states the new sweep values
+  const GuidelineStep& sweep = a.steps[static_cast<size_t>(a.step_index("sweep"))];
+  std::ostringstream speed;
+  speed << sweep.call.arguments["speed_mm_s"].get<double>() << " mm/s";
+  EXPECT_NE(a.render().find(speed.str()), std::string::npos) << a.render();
+  // annotations other than values are untouched
+  ASSERT_EQ(a.steps.size(), g.steps.size());
+  for (size_t i = 0; i < g.steps.size(); ++i) {
+    EXPECT_EQ(a.steps[i].call.name, g.steps[i].call.name);
+    EXPECT_EQ(a.steps[i].id, g.steps[i].id);
+    for (auto it = g.steps[i].call.arguments.begin(); it != g.steps[i].call.arguments.end(); ++it)
+      if (!it.value().is_number() && it.key() != "message") EXPECT_EQ(a.steps[i].call.arguments[it.key()], it.value());
+  }
+}
+
+TEST(Augment, IsDeterministicPerSeedAndVariesAcrossSeeds) {
+  const Guideline& g = handbook().get("kidney_right_flank");
+  const Guideline a = augment_values(g, handbook().catalog, 11, 0.3);
+  const Guideline b = augment_values(g, handbook().catalog, 11, 0.3);
+  const Guideline c = augment_values(g, handbook().catalog, 12, 0.3);
+  EXPECT_EQ(a.render(), b.render());
+  EXPECT_NE(a.render(), c.render());
+  EXPECT_NE(a.render(), g.render());
+}
+
+TEST(Augment, EpisodeShareFollowsTheFraction) {
+  AugmentConfig none, all, some;
+  all.fraction = 1.0;
+  some.fraction = 0.5;
+  int picked = 0;
+  for (uint64_t s = 0; s < 400; ++s) {
+    EXPECT_FALSE(augment_episode(none, "aorta_abdominal", s));
+    EXPECT_TRUE(augment_episode(all, "aorta_abdominal", s));
+    picked += augment_episode(some, "aorta_abdominal", s);
+  }
+  EXPECT_GT(picked, 160);
+  EXPECT_LT(picked, 240);
+}
+
+TEST(Augment, BuildWritesRedrawnEpisodesWhoseCallsStateTheTextsValues) {
+  std::string out;
+  const DatasetConfig c = redraw_all("aorta_abdominal", 3, out);
+  const DatasetReport rep = build_dataset(handbook(), c, out);
+  EXPECT_EQ(rep.manifest["augment"]["redrawn_guideline_copies"].get<size_t>(), 3u);
+  std::istringstream in(read_file(out + "/train.jsonl"));
+  std::string line;
+  int n = 0, checked = 0;
+  std::set<std::string> sweep_speeds;
+  while (std::getline(in, line)) {
+    const TraceExample ex = parse_record(json::parse(line), "line " + std::to_string(++n));
+    ASSERT_TRUE(ex.metadata.contains("values_redrawn"));
+    if (ex.metadata["guideline_step"] == "sweep") {
+      std::ostringstream speed;
+      speed << ex.call.arguments["speed_mm_s"].get<double>() << " mm/s";
+      EXPECT_NE(ex.prompt.guideline.find(speed.str()), std::string::npos) << speed.str();
+      sweep_speeds.insert(speed.str());
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0);
+  EXPECT_GT(sweep_speeds.size(), 1u);  // three seeds, three draws
+}
+
+TEST(Augment, HeldOutGuidelinesAreNeverRedrawnInEvaluationSets) {
+  std::string out;
+  DatasetConfig c = redraw_all("fast_ruq", 1, out);
+  c.split = "heldout";
+  c.allow_heldout = true;
+  // a held-out trace set quotes held-out text, so the leakage check refuses it; the manifest is written first
+  EXPECT_THROW(build_dataset(handbook(), c, out), Error);
+  const json manifest = json::parse(read_file(out + "/manifest.json"));
+  EXPECT_EQ(manifest["augment"]["redrawn_guideline_copies"].get<size_t>(), 0u);
+}
