@@ -9,16 +9,20 @@
 #include "eval/model_policy.h"
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
+#include "runtime/bundle.h"
 #include "runtime/expert.h"
 
 namespace russ::app {
 
 void register_eval(CLI::App& app) {
   auto* e = app.add_subcommand("eval", "Step-wise accuracy, closed-loop success and validity of a model (or the expert) on a split");
-  static std::string model_dir, adapter, out, metrics;
+  static std::string model_dir, adapter, out, metrics, bundle_dir;
   static bool expert = false, unconstrained = false;
+  static int max_new_tokens = ModelPolicyOptions{}.max_new_tokens;
   static EvalOptions opt;
   e->add_option("--model", model_dir, "HF model directory with tokenizer.model (e.g. runs/sft/model)");
+  e->add_option("--bundle", bundle_dir, "Evaluate a bundle (russ export) as `russ run` runs it: its model, chat template, handbook and the run's eval limits")
+      ->excludes("--model");
   e->add_flag("--expert", expert, "Evaluate the expert policy instead (the grader's self-test)");
   e->add_option("--adapter", adapter, "PEFT adapter directory on top of --model");
   e->add_option("--split", opt.split, "heldout | train | all")->check(CLI::IsMember({"heldout", "train", "all"}));
@@ -32,18 +36,30 @@ void register_eval(CLI::App& app) {
   e->add_option("--closed-loop", opt.closed_loop, "parallel (workers on forks, prefix KV cache) | lockstep (one batched call per round)")
       ->check(CLI::IsMember({"parallel", "lockstep"}));
   e->add_option("--workers", opt.workers, "Closed-loop episodes at once in parallel mode")->check(CLI::Range(1, 64));
+  static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode")->check(CLI::Range(1, 1000));
+  static CLI::Option* tokens_opt = e->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");
   e->add_option("--out", out, "Output directory (eval.json, eval.md, steps.csv, episodes.jsonl, PNGs)")->required();
   e->callback([] {
-    const Handbook hb = Handbook::load(handbook_dir());
+    ModelPolicyOptions mo;
+    std::string hb_dir = handbook_dir();
+    if (!bundle_dir.empty()) {  // exactly what `russ run --bundle` drives (runtime/bundle.h)
+      const rt::Bundle b = rt::open_bundle(bundle_dir);
+      model_dir = b.model_dir();
+      hb_dir = b.handbook_dir();
+      mo.chat_template = b.chat_template;
+      if (steps_opt->count() == 0) opt.max_episode_steps = b.eval_setting("max_episode_steps", opt.max_episode_steps);
+      if (tokens_opt->count() == 0) max_new_tokens = b.eval_setting("max_new_tokens", max_new_tokens);
+    }
+    const Handbook hb = Handbook::load(hb_dir);
     std::unique_ptr<rt::Policy> policy;
     if (expert) {
       policy = std::make_unique<rt::ExpertPolicy>();
     } else {
-      if (model_dir.empty()) throw CLI::RequiredError("--model (or --expert)");
-      ModelPolicyOptions mo;
+      if (model_dir.empty()) throw CLI::RequiredError("--model, --bundle or --expert");
       mo.constrained = !unconstrained;
+      mo.max_new_tokens = max_new_tokens;
       mo.adapter_dir = adapter;
       policy = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
       if (metrics.empty()) metrics = model_dir + "/../metrics.jsonl";
@@ -51,7 +67,8 @@ void register_eval(CLI::App& app) {
     const EvalRun run = evaluate_policy(hb, *policy, opt);
     const nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
-                                  {"first_seed", opt.first_seed}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
+                                  {"first_seed", opt.first_seed}, {"max_episode_steps", opt.max_episode_steps},
+                                  {"max_new_tokens", max_new_tokens}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();
   });

@@ -19,6 +19,10 @@ void register_export(CLI::App& app) {
     const nlohmann::json m = rt::export_bundle(opt);
     std::cout << "wrote " << opt.out_dir << ": " << m["files"].size() << " files, model from " << m["model"]["stage"].get<std::string>()
               << ", template " << m["chat_template"]["version"].get<std::string>() << ", " << m["eval"].size() << " eval summaries\n";
+    const nlohmann::json& me = m["model"]["eval"];
+    if (me.value("status", "") != "present") std::cout << "note: " << me.value("note", std::string("no evaluation of the exported model")) << "\n";
+    if (m.contains("run_state") && !m["run_state"]["evals_missing"].empty())
+      std::cout << "note: the run has not finished " << m["run_state"]["evals_missing"].dump() << " (recorded in manifest.json)\n";
   });
 
   auto* b = app.add_subcommand("bundle", "Inspect deployment bundles");

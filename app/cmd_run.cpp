@@ -28,13 +28,17 @@ void register_run(CLI::App& app) {
   r->add_flag("--arm", opt.arm, "Arm the robot without asking (scripted use; logged in the audit)");
   r->add_option("--voice", opt.voice, "auto (espeak-ng if installed), espeak, print or off")->check(CLI::IsMember({"auto", "espeak", "print", "off"}));
   r->add_option("--out", opt.out_dir, "Output directory (audit.jsonl, episode.jsonl, report.md, summary.json); default russ-run-<time>");
-  r->add_option("--max-steps", opt.max_steps, "Step limit of the episode");
-  r->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step");
+  static CLI::Option* max_steps_opt = r->add_option("--max-steps", opt.max_steps, "Step limit of the episode (default: the run's eval setting, else 40)");
+  static CLI::Option* max_tokens_opt = r->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step (default: the run's eval setting, else 320)");
   r->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   r->add_flag("--expert", expert, "Drive with the expert policy instead of the model (checks a robot setup)");
   r->callback([] {
     const rt::Bundle bundle = rt::open_bundle(bundle_dir);
     const Handbook hb = Handbook::load(bundle.handbook_dir());
+    // The episode russ eval counted: the step and token limits of the run's evaluation unless given here.
+    if (max_steps_opt->count() == 0) opt.max_steps = bundle.eval_setting("max_episode_steps", opt.max_steps);
+    if (max_tokens_opt->count() == 0) max_new_tokens = bundle.eval_setting("max_new_tokens", max_new_tokens);
+    std::cout << "Limits: " << opt.max_steps << " steps, " << max_new_tokens << " new tokens per step\n";
     const size_t colon = bridge_addr.rfind(':');
     if (colon == std::string::npos) fail("--bridge must be HOST:PORT, not '" + bridge_addr + "'");
     opt.bridge.host = bridge_addr.substr(0, colon);

@@ -168,6 +168,7 @@ EpisodeResult closed_loop_episode(const Handbook& hb, const Guideline& g, uint64
     e.success = out.success.success;
     e.steps = out.episode.history.steps.size();
     e.failure = out.success.failure;
+    for (const rt::StepRecord& st : out.episode.history.steps) e.tools.push_back(st.call ? st.call->name : "<unparsed>");
   } catch (const Error& err) {
     e.success = false;
     e.failure = std::string("scan error: ") + err.what();
@@ -312,7 +313,7 @@ void write_eval_outputs(const EvalRun& run, const std::string& out_dir, const st
   std::string eps;
   for (const auto& e : run.episodes)
     eps += nlohmann::json{{"guideline", e.guideline}, {"seed", e.seed}, {"success", e.success}, {"steps", e.steps},
-                          {"failure", e.failure}}.dump() + "\n";
+                          {"failure", e.failure}, {"tools", e.tools}}.dump() + "\n";
   write_file_atomic(out_dir + "/episodes.jsonl", eps);
   if (!run.summary.confusion.empty())
     write_confusion_png(out_dir + "/confusion.png", "tool confusion (" + run.summary.split + ")", run.summary.confusion);

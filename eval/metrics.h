@@ -42,6 +42,7 @@ struct EpisodeResult {
   bool success = false;
   size_t steps = 0;
   std::string failure;  // "" when successful
+  std::vector<std::string> tools;  // the tool called at each step ("<unparsed>" where no call was parsed)
 };
 
 struct Rate {

@@ -193,6 +193,43 @@ json export_bundle(const ExportOptions& opt) {
       if (ej.contains(k)) s[k] = ej[k];
     eval_summary[name] = s;
   }
+  // The exported model's own evaluation, stated honestly: the eval whose name is the model's stage or whose
+  // policy is the model's directory; when there is none (e.g. the pipeline's eval_ppo never finished) the
+  // manifest says so, and the other evals stay what they are (evaluations of other stages).
+  const std::string model_abs = fs::absolute(model_dir).lexically_normal().string();
+  json model_eval = {{"status", "missing"}};
+  for (const auto& [name, s] : eval_summary.items()) {
+    const std::string pol = s.value("policy", "");
+    const bool same_dir = pol.rfind("model:", 0) == 0 && fs::absolute(pol.substr(6)).lexically_normal().string() == model_abs;
+    if (name == stage || same_dir) {
+      model_eval = {{"status", "present"}, {"name", name}};
+      break;
+    }
+  }
+  if (model_eval["status"] == "missing")
+    model_eval["note"] = "no evaluation of this model (" + stage + ") in the run; the eval summaries in this bundle are of other stages";
+  // The pipeline layout (RUN/state.json): the stages it finished, and which of its evals are not there.
+  json run_state = nullptr;
+  if (file_exists(run + "/state.json")) {
+    const json st = read_json(run + "/state.json");
+    json done = json::array(), missing = json::array();
+    if (st.contains("stages") && st["stages"].is_object())
+      for (const auto& [name, v] : st["stages"].items()) done.push_back(name);
+    for (const char* e : {"base", "sft", "ppo", "expert"})
+      if (!eval_summary.contains(e) && !(std::string(e) == "ppo" && stage != "ppo")) missing.push_back(std::string("eval_") + e);
+    run_state = {{"stages_done", done}, {"evals_missing", missing}};
+  }
+  // The settings the run's evaluations used (RUN/config.json "eval"): `russ run` / `russ eval --bundle` default to them.
+  json eval_settings = nullptr;
+  if (file_exists(run + "/config.json")) {
+    const json rc = read_json(run + "/config.json");
+    if (rc.contains("eval") && rc["eval"].is_object()) {
+      eval_settings = json::object();
+      for (const char* k : {"max_episode_steps", "max_new_tokens", "first_seed", "success_seeds", "split"})
+        if (rc["eval"].contains(k)) eval_settings[k] = rc["eval"][k];
+      eval_settings["source"] = fs::absolute(run + "/config.json").lexically_normal().string() + " /eval";
+    }
+  }
   const json model_config = read_json(model_dir + "/config.json");
   json manifest = {
       {"format", kBundleFormat},
@@ -201,7 +238,7 @@ json export_bundle(const ExportOptions& opt) {
       {"source_run", fs::absolute(run).lexically_normal().string()},
       {"model", {{"dir", "model"}, {"stage", stage}, {"source", fs::absolute(model_dir).lexically_normal().string()},
                  {"model_type", model_config.value("model_type", "")},
-                 {"architectures", model_config.value("architectures", json::array())}}},
+                 {"architectures", model_config.value("architectures", json::array())}, {"eval", model_eval}}},
       {"adapters", json::object()},
       {"chat_template", {{"form", tmpl_cfg.form}, {"max_history_turns", tmpl_cfg.max_history_turns},
                          {"version", tmpl.version()}, {"source", tmpl_source}}},
@@ -210,6 +247,8 @@ json export_bundle(const ExportOptions& opt) {
                     {"heldout", hb.split("heldout").size()}}},
       {"eval", eval_summary},
       {"files", json::object()}};
+  if (!run_state.is_null()) manifest["run_state"] = run_state;
+  if (!eval_settings.is_null()) manifest["eval_settings"] = eval_settings;
   for (const auto& [name, d] : adapters) {
     const json ac = read_json(d + "/adapter_config.json");
     manifest["adapters"][name] = {{"dir", "adapters/" + name}, {"r", ac.value("r", 0)}, {"lora_alpha", ac.value("lora_alpha", 0.0)}};

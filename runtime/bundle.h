@@ -38,6 +38,12 @@ struct Bundle {
   std::string template_version;
   std::string model_dir() const { return dir + "/model"; }
   std::string handbook_dir() const { return dir + "/handbook"; }
+  // A setting of the run's evaluation (manifest "eval_settings", from RUN/config.json "eval"), else `fallback`:
+  // `russ run` and `russ eval --bundle` use them so that an episode is the one the bundle's eval numbers counted.
+  int eval_setting(const std::string& key, int fallback) const {
+    const auto it = manifest.find("eval_settings");
+    return it != manifest.end() && it->is_object() && it->contains(key) && (*it)[key].is_number_integer() ? (*it)[key].get<int>() : fallback;
+  }
 };
 
 // Verifies every file against the manifest (throws russ::Error listing each mismatch) and reads it.

@@ -114,6 +114,36 @@ TEST(Bundle, ExportFromThePipelineLayoutTakesThePpoModelAndEverythingItWasTraine
   EXPECT_FALSE(fs::exists(out + ".tmp-" + std::to_string(::getpid())));
 }
 
+TEST(Bundle, ARunWhoseFinalEvalNeverFinishedIsExportedWithTheGapStatedInTheManifest) {
+  const std::string root = temp_dir("unfinished");
+  const std::string run = pipeline_run(root), out = root + "/bundle";
+  fs::remove_all(run + "/eval/ppo");  // the pipeline stopped after `ppo`: eval_ppo and eval_expert never ran
+  write_file_atomic(run + "/state.json", json{{"stages", {{"sft", json::object()}, {"ppo", json::object()}, {"eval_sft", json::object()}}}}.dump());
+  write_file_atomic(run + "/config.json", json{{"sft", {{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}},
+                                               {"eval", {{"max_episode_steps", 30}, {"max_new_tokens", 200}, {"first_seed", 90000}, {"workers", 2}}}}.dump());
+  const json m = export_bundle(options(run, out));
+  EXPECT_EQ(m["model"]["stage"], "ppo");
+  EXPECT_EQ(m["model"]["eval"]["status"], "missing");
+  EXPECT_NE(m["model"]["eval"]["note"].get<std::string>().find("other stages"), std::string::npos);
+  EXPECT_FALSE(m["eval"].contains("ppo"));
+  EXPECT_EQ(m["eval"]["sft"]["success_rate"], 0.25);  // kept, as the SFT stage's number
+  EXPECT_EQ(m["run_state"]["evals_missing"], json({"eval_base", "eval_ppo", "eval_expert"}));
+  EXPECT_EQ(m["run_state"]["stages_done"], json({"eval_sft", "ppo", "sft"}));
+  EXPECT_EQ(m["eval_settings"]["max_episode_steps"], 30);
+  EXPECT_FALSE(m["eval_settings"].contains("workers"));
+  const Bundle b = open_bundle(out);
+  EXPECT_EQ(b.eval_setting("max_episode_steps", 40), 30);
+  EXPECT_EQ(b.eval_setting("max_new_tokens", 320), 200);
+  EXPECT_EQ(b.eval_setting("no_such_setting", 7), 7);
+  // With the PPO eval present it is the model's eval, and a run without an "eval" config has no settings.
+  const std::string run2 = pipeline_run(root + "/2");
+  const json m2 = export_bundle(options(run2, root + "/bundle2"));
+  EXPECT_EQ(m2["model"]["eval"], json({{"status", "present"}, {"name", "ppo"}}));
+  EXPECT_FALSE(m2.contains("eval_settings"));
+  EXPECT_FALSE(m2.contains("run_state"));
+  EXPECT_EQ(open_bundle(root + "/bundle2").eval_setting("max_episode_steps", 40), 40);
+}
+
 TEST(Bundle, ExportFromAPlainSftRunDirectory) {
   const std::string root = temp_dir("plain");
   const std::string run = root + "/sft";
