@@ -17,6 +17,7 @@
 #include "common/text.h"
 #include "datasets/leakage.h"
 #include "datasets/rationale.h"
+#include "datasets/synthetic_tasks.h"
 #include "datasets/teacher.h"
 #include "datasets/trace.h"
 #include "guidelines/workflow.h"
@@ -59,6 +60,12 @@ void read_config(ConfigReader& r, DatasetConfig& c) {
   r.optional("workers", c.workers);
   if (c.workers < 1 || c.workers > 64) r.error("workers", "workers must be in [1, 64]");
   r.section("augment", c.augment);
+  r.optional("synthetic_episodes", c.synthetic_episodes);
+  int64_t sseed = static_cast<int64_t>(c.synthetic_seed);
+  r.optional("synthetic_seed", sseed);
+  c.synthetic_seed = static_cast<uint64_t>(sseed);
+  if (c.synthetic_episodes < 0) r.error("synthetic_episodes", "synthetic_episodes must be >= 0");
+  if (sseed < 0) r.error("synthetic_seed", "synthetic_seed must be >= 0");
   r.section("chat_template", c.chat_template);
   r.section("teacher", c.teacher);
   if (c.seeds_per_guideline < 1) r.error("seeds_per_guideline", "seeds_per_guideline must be >= 1");
@@ -82,43 +89,13 @@ json to_json(const DatasetConfig& c) {
           {"only_successful", c.only_successful},
           {"allow_heldout", c.allow_heldout},
           {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}}},
+          {"synthetic_episodes", c.synthetic_episodes},
+          {"synthetic_seed", c.synthetic_seed},
           {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
           {"teacher", teacher}};
 }
 
 namespace {
-
-// Replays the guideline workflow over a history and returns the decision for the next step.
-StepDecision replay(const Guideline& g, const rt::History& h, ObservationVars& vars) {
-  GuidelineWorkflow wf(g);
-  vars.clear();
-  StepDecision d = wf.start(vars);
-  for (const rt::StepRecord& rec : h.steps) {
-    if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes"))
-      for (const auto& [k, v] : rec.result["observes"].items()) vars[k] = v;
-    d = wf.advance(vars);
-  }
-  return d;
-}
-
-// The expert's reasoning for the dataset: the shared rationale writer, seeded per episode and step.
-class WorkflowRationale : public rt::RationaleWriter {
- public:
-  explicit WorkflowRationale(uint64_t seed) : seed_(seed) {}
-  std::string write(const Guideline& g, int step, const rt::History& h) const override {
-    ObservationVars vars;
-    const StepDecision d = replay(g, h, vars);
-    if (d.step != step)
-      fail("workflow replay disagrees with the expert on guideline '" + g.id + "' (step " + std::to_string(step + 1) + " vs " +
-           std::to_string(d.step + 1) + ")", "the two implementations of the annotation semantics must agree; this is a bug");
-    std::mt19937 rng(static_cast<uint32_t>(seed_ * 1000003u + h.steps.size() * 7919u + 11u));
-    const std::string last = h.steps.empty() || !h.steps.back().call ? "" : h.steps.back().call->name;
-    return write_rationale({&g, d, g.steps[static_cast<size_t>(step)].call, &vars, last}, rng);
-  }
-
- private:
-  uint64_t seed_;
-};
 
 std::string branch_label(const Guideline& g, const StepDecision& d) {
   if (d.via_jump) return g.steps[static_cast<size_t>(d.jump_from)].id + ".then.jump";
@@ -344,6 +321,24 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
   }
   bar.finish();
 
+  // Rehearsal: generic tool-use episodes, each a freshly drawn task, keep the base's skill of copying names and
+  // numbers from whatever instructions it reads while the traces add the domain (nothing here is ultrasound).
+  if (cfg.synthetic_episodes > 0) {
+    SyntheticTaskGenerator gen(SyntheticTaskConfig{});
+    std::mt19937_64 rng(cfg.synthetic_seed);
+    for (int i = 0; i < cfg.synthetic_episodes; ++i) {
+      const SyntheticTask task = gen.generate(rng);
+      const std::string id = "synthetic/r" + std::to_string(i);
+      const TraceEpisode ep = gen.run_episode(task, cfg.synthetic_seed * 1000003 + static_cast<uint64_t>(i), id);
+      const ChatTemplate stmpl(cfg.chat_template, task.tools_openai);
+      auto records = episode_records(ep, stmpl);
+      if (records.empty()) continue;
+      const TraceExample last = parse_record(records.back(), id);
+      trained_texts.emplace_back(id, stmpl.render_prompt(last.prompt) + stmpl.render_target(last.response));
+      for (auto& r : records) train.push_back(std::move(r));
+    }
+  }
+
   const LeakageReport leak = check_leakage(trained_texts, hb.split("heldout"));
   json tools = json::object();
   for (const auto& kv : tools_used) tools[kv.first] = kv.second;
@@ -369,6 +364,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
                   {"branches", branches},
                   {"per_guideline", per_guideline},
                   {"teacher", cfg.teacher.enabled ? tstats.to_json() : json(nullptr)},
+                  {"synthetic_episodes", cfg.synthetic_episodes},
                   {"augment", {{"fraction", cfg.augment.fraction}, {"spread", cfg.augment.spread}, {"redrawn_guideline_copies", redrawn.size()}}},
                   {"leakage", leak.to_json()}};
   for (const Guideline* g : guidelines) rep.manifest["guidelines"].push_back(g->id);

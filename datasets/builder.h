@@ -37,6 +37,8 @@ struct DatasetConfig {
   bool allow_heldout = false;       // build an evaluation trace set on held-out guidelines (never for training)
   int workers = 2;                  // threads scanning the base seeds (the output does not depend on it)
   AugmentConfig augment;            // redrawn argument values on a share of the training episodes
+  int synthetic_episodes = 0;       // generic tool-use episodes (datasets/synthetic_tasks.h) mixed into train.jsonl
+  uint64_t synthetic_seed = 7;      // their task draws (the embedded base's corpus used seed 1)
   ChatTemplateConfig chat_template;
   TeacherConfig teacher;
 };

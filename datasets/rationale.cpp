@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <initializer_list>
 
+#include "common/error.h"
 #include "common/text.h"
 
 namespace russ {
@@ -180,6 +181,34 @@ std::string write_rationale(const RationaleInput& in, std::mt19937& rng) {
   if (!act.empty()) act[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(act[0])));
   parts.push_back(act + pick({", as the step states.", ".", ", using the values in the guideline."}, rng));
   return text::join(parts, " ");
+}
+
+namespace {
+
+// Replays the guideline workflow over a history and returns the decision for the next step.
+StepDecision replay(const Guideline& g, const rt::History& h, ObservationVars& vars) {
+  GuidelineWorkflow wf(g);
+  vars.clear();
+  StepDecision d = wf.start(vars);
+  for (const rt::StepRecord& rec : h.steps) {
+    if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes"))
+      for (const auto& [k, v] : rec.result["observes"].items()) vars[k] = v;
+    d = wf.advance(vars);
+  }
+  return d;
+}
+
+}  // namespace
+
+std::string WorkflowRationale::write(const Guideline& g, int step, const rt::History& h) const {
+  ObservationVars vars;
+  const StepDecision d = replay(g, h, vars);
+  if (d.step != step)
+    fail("workflow replay disagrees with the expert on guideline '" + g.id + "' (step " + std::to_string(step + 1) + " vs " +
+         std::to_string(d.step + 1) + ")", "the two implementations of the annotation semantics must agree; this is a bug");
+  std::mt19937 rng(static_cast<uint32_t>(seed_ * 1000003u + h.steps.size() * 7919u + 11u));
+  const std::string last = h.steps.empty() || !h.steps.back().call ? "" : h.steps.back().call->name;
+  return write_rationale({&g, d, g.steps[static_cast<size_t>(step)].call, &vars, last}, rng);
 }
 
 }  // namespace russ

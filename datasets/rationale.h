@@ -9,6 +9,7 @@
 
 #include "guidelines/workflow.h"
 #include "reward/tool_call.h"
+#include "runtime/expert.h"
 
 namespace russ {
 
@@ -24,5 +25,17 @@ std::string write_rationale(const RationaleInput& in, std::mt19937& rng);
 
 // "the patient moved", "contact is poor", "the kidney is not visible", "offset_mm is above 10", …
 std::string describe_condition(const Condition& c, const ObservationVars& vars, bool holds, const std::string& organ);
+
+// The expert's reasoning as the SFT traces carry it: write_rationale over a replay of the workflow, seeded per
+// episode and step. The dataset builder writes traces with it, and evaluation's teacher-forced histories use
+// it too, so a model is scored on histories that read like the ones it was trained on.
+class WorkflowRationale : public rt::RationaleWriter {
+ public:
+  explicit WorkflowRationale(uint64_t seed) : seed_(seed) {}
+  std::string write(const Guideline& g, int step, const rt::History& h) const override;
+
+ private:
+  uint64_t seed_;
+};
 
 }  // namespace russ

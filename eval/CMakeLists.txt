@@ -6,7 +6,7 @@ add_library(russ_eval_core
   plots.cpp
   evaluate.cpp
 )
-target_link_libraries(russ_eval_core PUBLIC russ_common russ_reward russ_guidelines russ_runtime PRIVATE ${OpenCV_LIBS})
+target_link_libraries(russ_eval_core PUBLIC russ_common russ_reward russ_guidelines russ_runtime russ_datasets PRIVATE ${OpenCV_LIBS})
 target_include_directories(russ_eval_core PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # russ_eval: the model side of evaluation (ModelPolicy over model/ generation); only with libtorch.

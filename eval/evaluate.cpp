@@ -12,7 +12,9 @@
 #include "common/error.h"
 #include "common/files.h"
 #include "common/progress.h"
+#include "datasets/rationale.h"
 #include "eval/plots.h"
+#include "runtime/expert.h"
 #include "runtime/scan.h"
 
 namespace russ {
@@ -205,7 +207,10 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       int scored = 0;
       for (int s = 0; s < opt.step_seeds; ++s) {
         const uint64_t seed = opt.first_seed + static_cast<uint64_t>(s);
-        const rt::ScanOutcome ref = rt::run_sim_scan(hb, *g, seed, nullptr, "", eo);
+        // The reference expert writes its reasoning as the SFT traces do (datasets/rationale.h), so the
+        // history a model is scored on reads like the histories it was trained on.
+        rt::ExpertPolicy reference(std::make_shared<WorkflowRationale>(seed));
+        const rt::ScanOutcome ref = rt::run_sim_scan(hb, *g, seed, &reference, "", eo);
         const rt::History& full = ref.episode.history;
         for (size_t k = 0; k < full.steps.size(); ++k) {
           if (opt.max_steps_per_guideline > 0 && scored >= opt.max_steps_per_guideline) break;
@@ -310,6 +315,11 @@ void write_eval_outputs(const EvalRun& run, const std::string& out_dir, const st
   write_file_atomic(out_dir + "/eval.json", j.dump(2) + "\n");
   write_file_atomic(out_dir + "/eval.md", run.summary.markdown());
   write_file_atomic(out_dir + "/steps.csv", run.summary.steps_csv(run.steps));
+  std::string responses;  // the raw responses, for error analysis
+  for (const auto& st : run.steps)
+    responses += nlohmann::json{{"episode", st.episode}, {"step", st.step}, {"reference_tool", st.reference_tool},
+                                {"correct", st.correct}, {"reward", st.reward}, {"response", st.response}}.dump() + "\n";
+  write_file_atomic(out_dir + "/responses.jsonl", responses);
   std::string eps;
   for (const auto& e : run.episodes)
     eps += nlohmann::json{{"guideline", e.guideline}, {"seed", e.seed}, {"success", e.success}, {"steps", e.steps},

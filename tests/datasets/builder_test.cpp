@@ -164,3 +164,26 @@ TEST(DatasetBuilder, TeacherResponsesAreJudgedAndCountedOverHttp) {
   const json stats = dataset_stats(out);
   EXPECT_EQ(stats["train"]["sources"]["teacher"].get<int>(), t["accepted"].get<int>() + t["repaired"].get<int>());
 }
+
+TEST(DatasetBuilder, MixesFreshSyntheticRehearsalEpisodesIntoTrainOnly) {
+  DatasetConfig c = small();
+  c.synthetic_episodes = 5;
+  const std::string out = dir("synthetic");
+  const DatasetReport rep = build_dataset(handbook(), c, out);
+  EXPECT_TRUE(rep.manifest["leakage"]["ok"].get<bool>());
+  const json stats = dataset_stats(out);
+  EXPECT_EQ(stats["train"]["episodes"].get<size_t>(), 4u + 5u);
+  EXPECT_EQ(stats["val"]["episodes"].get<size_t>(), 2u);
+  std::istringstream in(read_file(out + "/train.jsonl"));
+  std::string line;
+  std::set<std::string> synthetic, tool_sets;
+  int n = 0;
+  while (std::getline(in, line)) {
+    const TraceExample ex = parse_record(json::parse(line), "line " + std::to_string(++n));
+    if (ex.metadata["source"] != "synthetic") continue;
+    synthetic.insert(ex.episode_id);
+    tool_sets.insert(json::parse(line)["tools"].dump());
+  }
+  EXPECT_EQ(synthetic.size(), 5u);
+  EXPECT_GT(tool_sets.size(), 1u);  // each a freshly drawn task with its own tools
+}

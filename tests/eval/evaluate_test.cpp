@@ -7,7 +7,11 @@
 #include <atomic>
 #include <memory>
 
+#include "common/files.h"
+#include "datasets/builder.h"
+#include "datasets/trace.h"
 #include "eval/evaluate.h"
+#include "reward/protocol.h"
 #include "runtime/expert.h"
 #include "runtime/scan.h"
 
@@ -41,6 +45,45 @@ TEST(Evaluate, ExpertAsThePolicyScoresOneOnStepAccuracyAndValidity) {
     EXPECT_EQ(e.success, rt::run_sim_scan(handbook(), g, e.seed).success.success) << e.seed;
   const nlohmann::json j = run.summary.to_json();
   for (const char* k : {"split", "step_accuracy", "success_rate", "validity", "n_steps", "n_episodes"}) EXPECT_TRUE(j.contains(k)) << k;
+}
+
+// Records the teacher-forced histories it is asked about; answers nothing.
+class RecordingPolicy : public rt::Policy {
+ public:
+  std::string name() const override { return "recording"; }
+  std::string respond(const rt::History& h) override {
+    seen.push_back(h);
+    return "no";
+  }
+  std::vector<rt::History> seen;
+};
+
+TEST(Evaluate, StepWiseHistoriesReadLikeTheSftTracesOfTheSameSeed) {
+  // The model is scored on expert histories whose reasoning is written as the trace dataset writes it, so a
+  // trained model meets the kind of history it was trained on (not the simulator's default expert prose).
+  const std::string g = "kidney_right_flank";
+  EvalOptions o;
+  o.split = "train";
+  o.guidelines = {g};
+  o.step_seeds = 1;
+  o.max_steps_per_guideline = 3;
+  o.success_seeds = 0;
+  RecordingPolicy p;
+  evaluate_policy(handbook(), p, o);
+  ASSERT_EQ(p.seen.size(), 3u);
+  DatasetConfig d;
+  d.guidelines = {g};
+  d.first_seed = o.first_seed;
+  d.seeds_per_guideline = 1;
+  d.val_fraction = 0;
+  d.coverage_top_up_seeds = 0;
+  const std::string out = ::testing::TempDir() + "/russ_eval_traces";
+  build_dataset(handbook(), d, out);
+  const std::string first = read_file(out + "/train.jsonl").substr(0, read_file(out + "/train.jsonl").find('\n'));
+  const TraceExample rec = parse_record(nlohmann::json::parse(first), "record 1");
+  ASSERT_EQ(rec.step, 0u);
+  ASSERT_GE(p.seen[1].steps.size(), 1u);
+  EXPECT_EQ(p.seen[1].steps[0].response, rec.response);
 }
 
 class SilentPolicy : public rt::Policy {
