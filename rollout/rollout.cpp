@@ -3,7 +3,10 @@
 #include "rollout/rollout.h"
 
 #include <algorithm>
+#include <array>
+#include <limits>
 #include <map>
+#include <memory>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -22,6 +25,57 @@ std::string strip_im_end(std::string text) {
   return text;
 }
 
+// Replays the tool-call grammar over a constrained response and records, at every position, the tokens the
+// decoder allowed there — generate.cpp's rule: an end-of-sequence id only once the call is complete, never a token
+// with empty text, otherwise the token's text must continue the grammar. A sampled token outside its set means the
+// replay and the decoder disagree, which is an error rather than a silent wrong log-probability.
+void record_allowed(Sample& s, const model::ToolCallGrammar& grammar, const model::Tokenizer& tok,
+                    const std::vector<char>& is_eos) {
+  const int V = static_cast<int>(is_eos.size());
+  const int64_t W = (V + 63) / 64, R = static_cast<int64_t>(s.response.size());
+  s.allowed_words = W;
+  s.allowed.assign(static_cast<size_t>(R * W), 0);
+  s.allowed_count.assign(static_cast<size_t>(R), 0);
+  model::ToolCallGrammar::State state = grammar.initial();
+  for (int64_t j = 0; j < R; ++j) {
+    uint64_t* bits = s.allowed.data() + j * W;
+    std::array<signed char, 256> first_ok;
+    first_ok.fill(-1);
+    const bool complete = grammar.complete(state);
+    int32_t count = 0;
+    for (int v = 0; v < V; ++v) {
+      bool ok;
+      if (is_eos[v]) {
+        ok = complete;
+      } else {
+        const std::string& text = tok.token_text(v);
+        ok = false;
+        if (!text.empty()) {
+          const auto c = static_cast<unsigned char>(text[0]);
+          if (first_ok[c] < 0) {
+            model::ToolCallGrammar::State probe = state;
+            first_ok[c] = grammar.feed(probe, static_cast<char>(c)) ? 1 : 0;
+          }
+          if (first_ok[c]) {
+            model::ToolCallGrammar::State probe = state;
+            ok = grammar.feed(probe, text);
+          }
+        }
+      }
+      if (ok) {
+        bits[v >> 6] |= uint64_t{1} << (v & 63);
+        ++count;
+      }
+    }
+    s.allowed_count[j] = count;
+    const int64_t t = s.response[j];
+    if (t < 0 || t >= V || !((bits[t >> 6] >> (t & 63)) & 1u))
+      fail("sample " + s.context_id + ": response token " + std::to_string(j) + " (id " + std::to_string(t) +
+           ") is outside the grammar's allowed set on replay");
+    if (!is_eos[t]) grammar.feed(state, tok.token_text(static_cast<int>(t)));
+  }
+}
+
 }  // namespace
 
 ValueHeadImpl::ValueHeadImpl(int64_t hidden) { summary = register_module("summary", torch::nn::Linear(hidden, 1)); }
@@ -30,7 +84,7 @@ torch::Tensor ValueHeadImpl::forward(const torch::Tensor& hidden) {
   return summary->forward(hidden.to(torch::kFloat32)).squeeze(-1);
 }
 
-TokenBatch make_batch(const std::vector<Sample>& samples, const std::vector<size_t>& rows) {
+TokenBatch make_batch(const std::vector<Sample>& samples, const std::vector<size_t>& rows, int64_t vocab) {
   if (rows.empty()) fail("make_batch: no rows");
   int64_t L = 0, T = 0;
   for (size_t r : rows) {
@@ -65,6 +119,28 @@ TokenBatch make_batch(const std::vector<Sample>& samples, const std::vector<size
   b.gather = torch::tensor(gather).view({B, T});
   b.targets = torch::tensor(targets).view({B, T});
   b.mask = torch::tensor(mask).view({B, T});
+  b.choice = b.mask;
+  bool any_allowed = false;
+  for (size_t r : rows) any_allowed |= !samples[r].allowed.empty();
+  if (any_allowed && vocab > 0) {
+    std::vector<uint8_t> allowed(static_cast<size_t>(B * T * vocab), 1);  // padding and unconstrained rows: all
+    std::vector<float> choice = mask;
+    for (int64_t i = 0; i < B; ++i) {
+      const Sample& s = samples[rows[i]];
+      if (s.allowed.empty()) continue;
+      const int64_t R = static_cast<int64_t>(s.response.size()), W = s.allowed_words;
+      if (W * 64 < vocab || static_cast<int64_t>(s.allowed.size()) != R * W)
+        fail("sample " + s.context_id + ": its allowed sets do not cover the vocabulary of " + std::to_string(vocab));
+      for (int64_t j = 0; j < R; ++j) {
+        const uint64_t* bits = s.allowed.data() + j * W;
+        uint8_t* out = allowed.data() + (i * T + j) * vocab;
+        for (int64_t v = 0; v < vocab; ++v) out[v] = (bits[v >> 6] >> (v & 63)) & 1u;
+        if (s.allowed_count[j] <= 1) choice[i * T + j] = 0.f;
+      }
+    }
+    b.allowed = torch::from_blob(allowed.data(), {B, T, vocab}, torch::kUInt8).to(torch::kBool);  // copies
+    b.choice = torch::tensor(choice).view({B, T});
+  }
   return b;
 }
 
@@ -75,7 +151,9 @@ ForwardOut forward_batch(model::CausalLM& net, ValueHead* head, const TokenBatch
   const torch::Tensor hidden = net->hidden_states(batch.ids, batch.attn);  // [B, L, H]
   const int64_t B = hidden.size(0), H = hidden.size(2), R = batch.gather.size(1);
   const torch::Tensor h = hidden.gather(1, batch.gather.unsqueeze(-1).expand({B, R, H}));  // [B, T, H]
-  const torch::Tensor z = net->logits(h).to(torch::kFloat32) / T;                           // [B, T, V]
+  torch::Tensor z = net->logits(h).to(torch::kFloat32) / T;                                 // [B, T, V]
+  // Constrained decoding: the distribution the sampler drew from is the one restricted to the allowed set.
+  if (batch.allowed.defined()) z = z.masked_fill(batch.allowed.logical_not(), -std::numeric_limits<float>::infinity());
   const torch::Tensor logp_all = torch::log_softmax(z, -1);
   ForwardOut out;
   out.logprobs = logp_all.gather(-1, batch.targets.unsqueeze(-1)).squeeze(-1) * batch.mask;
@@ -83,7 +161,11 @@ ForwardOut forward_batch(model::CausalLM& net, ValueHead* head, const TokenBatch
     model::CpuAutocastBf16 fp32(false);  // the value head stays fp32
     out.values = (*head)->forward(h.to(torch::kFloat32)) * batch.mask;
   }
-  if (entropy) out.entropy = -(logp_all.exp() * logp_all).sum(-1) * batch.mask;
+  if (entropy) {
+    // p log p with p = 0 outside the allowed set (where log p is -inf): those terms are 0.
+    const torch::Tensor logp_finite = batch.allowed.defined() ? logp_all.masked_fill(batch.allowed.logical_not(), 0.f) : logp_all;
+    out.entropy = -(logp_all.exp() * logp_finite).sum(-1) * batch.mask;
+  }
   return out;
 }
 
@@ -100,7 +182,7 @@ void score_samples(model::CausalLM& net, ValueHead& head, std::vector<Sample>& s
   for (size_t start = 0; start < samples.size(); start += static_cast<size_t>(std::max(1, batch))) {
     std::vector<size_t> rows;
     for (size_t i = start; i < std::min(samples.size(), start + static_cast<size_t>(std::max(1, batch))); ++i) rows.push_back(i);
-    const TokenBatch b = make_batch(samples, rows);
+    const TokenBatch b = make_batch(samples, rows, net->config().vocab_size);
     net->set_adapters_enabled(adapters);
     const ForwardOut pol = forward_batch(net, &head, b, temperature, bf16, false);
     net->set_adapters_enabled(false);  // the reference policy: the same network without the adapter
@@ -187,6 +269,15 @@ std::vector<Sample> Sampler::generate(const std::vector<std::vector<int>>& promp
     gens = gen_.generate(prompts, go);
   }
   if (was_training) net_->train();
+  // The allowed sets of constrained decoding, replayed with the decoder's own grammar options and end ids.
+  std::unique_ptr<model::ToolCallGrammar> grammar;
+  std::vector<char> is_eos;
+  if (opt.constrained && opt.record_allowed) {
+    grammar = std::make_unique<model::ToolCallGrammar>(catalog_.openai_tools(), go.grammar);
+    is_eos.assign(static_cast<size_t>(net_->config().vocab_size), 0);
+    for (int e : {tok_.eos_id(), tok_.piece_to_id("<|im_end|>")})
+      if (e >= 0 && e < static_cast<int>(is_eos.size())) is_eos[e] = 1;
+  }
   std::vector<Sample> out(prompts.size());
   for (size_t i = 0; i < prompts.size(); ++i) {
     Sample& s = out[i];
@@ -200,6 +291,7 @@ std::vector<Sample> Sampler::generate(const std::vector<std::vector<int>>& promp
     s.reference = refs[i];
     s.breakdown = reward_.score_text(refs[i], s.text);
     s.score = s.breakdown.reward;
+    if (grammar) record_allowed(s, *grammar, tok_, is_eos);
   }
   return out;
 }

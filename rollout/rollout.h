@@ -6,9 +6,14 @@
 //   episode mode: the policy drives the simulator (run_sim_scan) and the expert supplies the reference call
 //                 at every state the policy reaches, so the policy is scored on its own mistakes too.
 // Generation is batched over the KV cache (model/generate.h), with tool-call constrained decoding by default.
-// Log-probabilities are of softmax(logits / T) over the whole vocabulary — what generate.h returns and what
-// forward_batch() recomputes — so the PPO ratio is 1 at the first step. The value of response token j is the
-// value head on the hidden state that predicts it (the state before the token).
+// Constrained decoding samples from softmax(logits / T) restricted to the tokens the grammar allows (the decoder
+// samples first and masks only on rejection, which draws from exactly that renormalised distribution), so that is
+// the policy PPO must train: each sample records the allowed set at every response position (replayed from the
+// grammar) and forward_batch() computes log-probabilities, entropy and hence ratio and KL under the same mask.
+// Tokens the grammar forces (one allowed token) then have log-probability exactly 0 and no gradient. Without the
+// record (unconstrained decoding, or cleared) the log-probabilities are over the whole vocabulary, as generate.h
+// reports them. The value of response token j is the value head on the hidden state that predicts it (the state
+// before the token).
 #pragma once
 
 #include <cstdint>
@@ -34,6 +39,7 @@ struct RolloutOptions {
   double top_p = 1.0;
   bool constrained = true;      // <think>…</think><tool>{schema-valid call}</tool>
   int max_think_chars = 400;    // constrained: then only </think> may follow
+  bool record_allowed = true;   // constrained: keep each response position's allowed set (Sample::allowed)
   int generation_batch = 8;     // prompts per generate() call (step mode)
   uint64_t seed = 0;            // sampler seed of this rollout
 };
@@ -55,7 +61,12 @@ struct Sample {
   ToolCall reference;
   RewardBreakdown breakdown;
   double score = 0;                     // dense reward (eq. 1-4); trainer shaping comes on top
-  std::vector<float> sampler_logprobs;  // from the sampler
+  std::vector<float> sampler_logprobs;  // from the sampler (whole vocabulary, see generate.h)
+  // Constrained decoding: the grammar's allowed set at every response position, `allowed_words` 64-bit words of
+  // vocabulary bits per position, and the size of each set (1 = forced). Empty when decoding was unconstrained.
+  std::vector<uint64_t> allowed;
+  int64_t allowed_words = 0;
+  std::vector<int32_t> allowed_count;
   // Filled by score_samples(), one per response token:
   std::vector<float> logprobs, ref_logprobs, values;
 };
@@ -77,14 +88,20 @@ struct TokenBatch {
   torch::Tensor gather;    // [B, T] int64: position of the hidden state that predicts response token j
   torch::Tensor targets;   // [B, T] int64: response ids (0 at padding)
   torch::Tensor mask;      // [B, T] float: 1 on response tokens, 0 on padding (prompts are never in this view)
+  torch::Tensor choice;    // [B, T] float: the response tokens where the policy had a choice (more than one token
+                           // allowed); equals mask when no row carries an allowed set
+  torch::Tensor allowed;   // [B, T, V] bool: the grammar's allowed set per response token (all true at padding);
+                           // undefined when no row carries one
   int64_t tokens = 0;      // real tokens (prompt + response) in the batch
 };
-TokenBatch make_batch(const std::vector<Sample>& samples, const std::vector<size_t>& rows);
+// `vocab` is the model's vocabulary size (needed for the allowed-set view; 0 = leave it out).
+TokenBatch make_batch(const std::vector<Sample>& samples, const std::vector<size_t>& rows, int64_t vocab = 0);
 
 struct ForwardOut {
-  torch::Tensor logprobs;  // [B, T] log softmax(logits / T) of the response tokens (0 at padding)
+  torch::Tensor logprobs;  // [B, T] log softmax(logits / T) of the response tokens, restricted to batch.allowed when
+                           // it is defined (0 at padding)
   torch::Tensor values;    // [B, T] (undefined if not asked)
-  torch::Tensor entropy;   // [B, T] categorical entropy of softmax(logits / T) (undefined if not asked)
+  torch::Tensor entropy;   // [B, T] categorical entropy of the same distribution (undefined if not asked)
 };
 // One forward pass of the policy (and the value head when `head` is given); differentiable unless the caller
 // holds a NoGradGuard. temperature <= 0 counts as 1.

@@ -134,7 +134,9 @@ void set_lrs(torch::optim::AdamW& optim, const PpoConfig& cfg, double factor) {
 
 // The rollout as right-padded [N, T] tensors over response tokens.
 struct Experience {
-  torch::Tensor mask, logprobs, ref_logprobs, values, scores, kl, rewards, advantages, returns;
+  torch::Tensor mask;    // response tokens
+  torch::Tensor choice;  // response tokens where the grammar allowed more than one token (= mask when unconstrained)
+  torch::Tensor logprobs, ref_logprobs, values, scores, kl, rewards, advantages, returns;
 };
 
 torch::Tensor padded(const std::vector<Sample>& s, int64_t T, const std::vector<float> Sample::*field) {
@@ -152,12 +154,17 @@ Experience make_experience(const PpoConfig& cfg, const std::vector<Sample>& samp
   Experience e;
   const int64_t N = static_cast<int64_t>(samples.size());
   e.mask = torch::zeros({N, T});
+  std::vector<float> choice(static_cast<size_t>(N * T), 0.f);
   std::vector<float> scores(N);
   for (int64_t i = 0; i < N; ++i) {
     e.mask[i].narrow(0, 0, static_cast<int64_t>(samples[i].response.size())).fill_(1.f);
+    for (size_t j = 0; j < samples[i].response.size(); ++j)
+      choice[i * T + j] = samples[i].allowed_count.empty() || samples[i].allowed_count[j] > 1 ? 1.f : 0.f;
     scores[i] = static_cast<float>(samples[i].score - (!samples[i].eos ? cfg.missing_eos_penalty : 0.0));
   }
   e.scores = torch::tensor(scores);
+  e.choice = torch::tensor(choice).view({N, T});
+  if (e.choice.sum().item<double>() < 2) e.choice = e.mask;  // (almost) every token forced: whiten over all
   e.logprobs = padded(samples, T, &Sample::logprobs);
   e.ref_logprobs = padded(samples, T, &Sample::ref_logprobs);
   e.values = padded(samples, T, &Sample::values);
@@ -165,13 +172,15 @@ Experience make_experience(const PpoConfig& cfg, const std::vector<Sample>& samp
   e.rewards = shaped_rewards(e.kl, e.scores, e.mask, kl_coef);
   if (cfg.whiten_rewards) e.rewards = masked_whiten(e.rewards, e.mask, /*shift_mean=*/false);
   std::tie(e.advantages, e.returns) = gae(e.rewards, e.values, e.mask, cfg.gamma, cfg.lam);
-  e.advantages = masked_whiten(e.advantages, e.mask);
+  // Whitened over the tokens the policy chose: forced tokens carry no policy gradient, and their advantages
+  // (which the value targets do not use) would only shift the statistics.
+  e.advantages = masked_whiten(e.advantages, e.choice) * e.mask;
   return e;
 }
 
 // Sums over the response tokens of one PPO update (all epochs and minibatches), for the TRL metrics.
 struct UpdateStats {
-  double tokens = 0, pg_loss = 0, vf_loss = 0, clipfrac = 0, vf_clipfrac = 0, approxkl = 0, entropy = 0, ratio = 0,
+  double tokens = 0, choice_tokens = 0, pg_loss = 0, vf_loss = 0, clipfrac = 0, vf_clipfrac = 0, approxkl = 0, entropy = 0, ratio = 0,
          ratio_sq = 0;
   int minibatches = 0;
   double pg_loss_sum_mb = 0, vf_loss_sum_mb = 0;  // per-minibatch means, summed
@@ -186,6 +195,7 @@ json evaluate(rollout::Sampler& sampler, const std::vector<rollout::StepContext>
   ro.constrained = cfg.constrained;
   ro.max_think_chars = cfg.max_think_chars;
   ro.generation_batch = cfg.generation_batch;
+  ro.record_allowed = false;
   const std::vector<Sample> s = sampler.sample_steps(val, ro);
   double score = 0, valid = 0, match = 0;
   for (const auto& x : s) {
@@ -333,6 +343,7 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
     ro.constrained = cfg.constrained;
     ro.max_think_chars = cfg.max_think_chars;
     ro.generation_batch = cfg.generation_batch;
+    ro.record_allowed = cfg.constrained_logprobs;
     ro.seed = cfg.seed * 1000003ull + static_cast<uint64_t>(st.step);
     std::vector<Sample> samples;
     rollout::Sampler::EpisodeStats ep_stats;
@@ -390,40 +401,44 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
         std::vector<size_t> rows(perm.begin() + lo, perm.begin() + hi);
         double mb_tokens = 0;
         for (size_t r : rows) mb_tokens += static_cast<double>(samples[r].response.size());
+        const torch::Tensor rows_idx = torch::tensor(std::vector<int64_t>(rows.begin(), rows.end()));
+        const double mb_choice = std::max(1.0, ex.choice.index_select(0, rows_idx).sum().item<double>());
         optim.zero_grad();
         double mb_pg = 0, mb_vf = 0;
         for (size_t m0 = 0; m0 < rows.size(); m0 += static_cast<size_t>(cfg.micro_batch)) {
           const std::vector<size_t> micro(rows.begin() + m0, rows.begin() + std::min(rows.size(), m0 + cfg.micro_batch));
-          const rollout::TokenBatch b = rollout::make_batch(samples, micro);
+          const rollout::TokenBatch b = rollout::make_batch(samples, micro, policy.net->config().vocab_size);
           const torch::Tensor idx = torch::tensor(std::vector<int64_t>(micro.begin(), micro.end()));
           const int64_t T = b.mask.size(1);
           auto take = [&](const torch::Tensor& x) { return x.index_select(0, idx).narrow(1, 0, T); };
-          const torch::Tensor mask = b.mask, old_lp = take(ex.logprobs), old_v = take(ex.values), adv = take(ex.advantages),
+          const torch::Tensor mask = b.mask, choice = take(ex.choice), old_lp = take(ex.logprobs), old_v = take(ex.values), adv = take(ex.advantages),
                               ret = take(ex.returns);
           const rollout::ForwardOut f = rollout::forward_batch(policy.net, &policy.head, b, cfg.temperature, cfg.bf16_autocast, true);
           const torch::Tensor log_ratio = (f.logprobs - old_lp) * mask;
           const torch::Tensor ratio = torch::exp(log_ratio);
           const torch::Tensor pg1 = -adv * ratio, pg2 = -adv * torch::clamp(ratio, 1.0 - cfg.cliprange, 1.0 + cfg.cliprange);
-          const torch::Tensor pg_sum = (torch::max(pg1, pg2) * mask).sum();
+          const torch::Tensor pg_sum = (torch::max(pg1, pg2) * choice).sum();
           const torch::Tensor v_clip = old_v + torch::clamp(f.values - old_v, -cfg.cliprange_value, cfg.cliprange_value);
           const torch::Tensor vf1 = (f.values - ret).pow(2), vf2 = (v_clip - ret).pow(2);
           const torch::Tensor vf_sum = 0.5 * (torch::max(vf1, vf2) * mask).sum();
-          const torch::Tensor ent_sum = (f.entropy * mask).sum();
-          const torch::Tensor loss = (pg_sum + cfg.vf_coef * vf_sum - cfg.entropy_coef * ent_sum) / mb_tokens;
+          const torch::Tensor ent_choice = (f.entropy * choice).sum();
+          // Policy terms average over the chosen tokens, the value loss over every response token.
+          const torch::Tensor loss = (pg_sum - cfg.entropy_coef * ent_choice) / mb_choice + cfg.vf_coef * vf_sum / mb_tokens;
           check_finite(loss.item<double>(), "the PPO loss", st.step + 1);
           loss.backward();
           torch::NoGradGuard no_grad;
           mb_pg += pg_sum.item<double>();
           mb_vf += vf_sum.item<double>();
-          us.clipfrac += ((pg2 > pg1).to(torch::kFloat32) * mask).sum().item<double>();
+          us.clipfrac += ((pg2 > pg1).to(torch::kFloat32) * choice).sum().item<double>();
           us.vf_clipfrac += ((vf2 > vf1).to(torch::kFloat32) * mask).sum().item<double>();
-          us.approxkl += (0.5 * log_ratio.pow(2) * mask).sum().item<double>();
-          us.entropy += ent_sum.item<double>();
-          us.ratio += (ratio * mask).sum().item<double>();
-          us.ratio_sq += (ratio.pow(2) * mask).sum().item<double>();
+          us.approxkl += (0.5 * log_ratio.pow(2) * choice).sum().item<double>();
+          us.entropy += ent_choice.item<double>();
+          us.ratio += (ratio * choice).sum().item<double>();
+          us.ratio_sq += (ratio.pow(2) * choice).sum().item<double>();
         }
         us.tokens += mb_tokens;
-        us.pg_loss_sum_mb += mb_pg / mb_tokens;
+        us.choice_tokens += mb_choice;
+        us.pg_loss_sum_mb += mb_pg / mb_choice;
         us.vf_loss_sum_mb += mb_vf / mb_tokens;
         ++us.minibatches;
         grad_norm = torch::nn::utils::clip_grad_norm_(policy.trainable(), cfg.grad_clip > 0 ? cfg.grad_clip : 1e30);
@@ -455,7 +470,7 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
       }
       const double n = static_cast<double>(N);
       const double non_score = (-kl_coef_used * ex.kl).sum(1).mean().item<double>();
-      const double ratio_mean = us.ratio / us.tokens;
+      const double ratio_mean = us.ratio / us.choice_tokens;
       const torch::Tensor resid = ex.returns - ex.values;
       const double var_ret = masked_var(ex.returns, ex.mask).item<double>();
       const double step_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_step).count();
@@ -467,14 +482,15 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
                 {"objective/non_score_reward", non_score},
                 {"objective/rlhf_reward", non_score + mean_score},
                 {"objective/scores", mean_score},
-                {"policy/approxkl_avg", us.approxkl / us.tokens},
-                {"policy/clipfrac_avg", us.clipfrac / us.tokens},
-                {"policy/entropy_avg", us.entropy / us.tokens},
+                {"policy/approxkl_avg", us.approxkl / us.choice_tokens},
+                {"policy/clipfrac_avg", us.clipfrac / us.choice_tokens},
+                {"policy/entropy_avg", us.entropy / us.choice_tokens},
+                {"policy/choice_frac", ex.choice.sum().item<double>() / ex.mask.sum().item<double>()},
                 {"loss/policy_avg", us.pg_loss_sum_mb / us.minibatches},
                 {"loss/value_avg", us.vf_loss_sum_mb / us.minibatches},
                 {"val/clipfrac_avg", us.vf_clipfrac / us.tokens},
                 {"val/ratio", ratio_mean},
-                {"val/ratio_var", us.ratio_sq / us.tokens - ratio_mean * ratio_mean},
+                {"val/ratio_var", us.ratio_sq / us.choice_tokens - ratio_mean * ratio_mean},
                 {"val/num_eos_tokens", eos},
                 {"critic/vf_explained_var", var_ret > 0 ? 1.0 - masked_var(resid, ex.mask).item<double>() / var_ret : 0.0},
                 {"env/dense_reward", dense / n},

@@ -36,6 +36,7 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("top_k", c.top_k);
   r.optional("top_p", c.top_p);
   r.optional("constrained", c.constrained);
+  r.optional("constrained_logprobs", c.constrained_logprobs);
   r.optional("max_think_chars", c.max_think_chars);
   r.optional("missing_eos_penalty", c.missing_eos_penalty);
   r.optional("num_ppo_epochs", c.num_ppo_epochs);
@@ -127,6 +128,7 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"top_k", c.top_k},
           {"top_p", c.top_p},
           {"constrained", c.constrained},
+          {"constrained_logprobs", c.constrained_logprobs},
           {"max_think_chars", c.max_think_chars},
           {"missing_eos_penalty", c.missing_eos_penalty},
           {"num_ppo_epochs", c.num_ppo_epochs},

@@ -41,6 +41,11 @@ struct PpoConfig {
   int top_k = 0;
   double top_p = 1.0;
   bool constrained = true;
+  // Constrained decoding: PPO's log-probabilities (old, new, reference; hence ratio, KL, entropy) are those of the
+  // grammar-masked distribution the sampler draws from, and the policy loss averages over the tokens where the
+  // grammar left a choice (forced tokens have log-probability 0 and no gradient). false: over the whole vocabulary
+  // (TRL's form), which trains a distribution that is not the one sampled. Exact with top_k 0 and top_p 1.
+  bool constrained_logprobs = true;
   int max_think_chars = 400;
   double missing_eos_penalty = 0.0; // > 0: subtracted from the score of responses without end-of-turn (TRL)
 

@@ -86,17 +86,38 @@ TEST(Rollout, ForwardRecomputesSamplerLogprobsAndTheReferenceEqualsThePolicyWhil
   const std::vector<StepContext> some(ctx.begin(), ctx.begin() + 5);
   std::vector<Sample> s = e->sampler->sample_steps(some, sampling());
   ASSERT_EQ(s.size(), 5u);
+  // Without the allowed sets the forward pass recomputes the sampler's whole-vocabulary log-probabilities.
+  std::vector<Sample> plain = s;
+  for (auto& x : plain) x.allowed.clear();
+  score_samples(e->net, e->head, plain, 1.0, /*bf16=*/false, 2);
+  for (const auto& x : plain)
+    for (size_t j = 0; j < x.response.size(); ++j)
+      EXPECT_NEAR(x.logprobs[j], x.sampler_logprobs[j], 2e-4) << x.context_id << " token " << j;
+  // With them (the default), log-probabilities are of the grammar-masked distribution the sampler drew from: a
+  // forced token has log-probability exactly 0, every other one at least its whole-vocabulary value.
   score_samples(e->net, e->head, s, 1.0, /*bf16=*/false, 2);
+  int forced = 0, chosen = 0;
   for (const auto& x : s) {
     ASSERT_FALSE(x.response.empty());
     ASSERT_EQ(x.logprobs.size(), x.response.size());
     ASSERT_EQ(x.values.size(), x.response.size());
+    ASSERT_EQ(x.allowed_count.size(), x.response.size());
     EXPECT_EQ(x.reference.name, "finish");
     for (size_t j = 0; j < x.response.size(); ++j) {
-      EXPECT_NEAR(x.logprobs[j], x.sampler_logprobs[j], 2e-4) << x.context_id << " token " << j;
+      ASSERT_GE(x.allowed_count[j], 1);
+      if (x.allowed_count[j] == 1) {
+        ++forced;
+        EXPECT_EQ(x.logprobs[j], 0.f) << x.context_id << " token " << j;
+      } else {
+        ++chosen;
+        EXPECT_GE(x.logprobs[j], x.sampler_logprobs[j] - 2e-4) << x.context_id << " token " << j;
+        EXPECT_LE(x.logprobs[j], 0.f);
+      }
       EXPECT_EQ(x.logprobs[j], x.ref_logprobs[j]) << "B = 0: adapter on and off must agree bit for bit";
     }
   }
+  EXPECT_GT(forced, 0);
+  EXPECT_GT(chosen, 0);
   // The dense reward of each response is the reward of its text against the reference.
   const DenseArgumentReward reward(handbook().catalog);
   for (const auto& x : s) EXPECT_DOUBLE_EQ(x.score, reward.score_text(x.reference, x.text).reward);
