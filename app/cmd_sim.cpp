@@ -3,14 +3,18 @@
 // guideline over many seeds and reports the success rate and which annotation branches were taken.
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <set>
+#include <thread>
+#include <atomic>
 
 #include "app/commands.h"
 #include "common/error.h"
 #include "common/files.h"
 #include "guidelines/handbook.h"
+#include "guidelines/workflow.h"
 #include "runtime/scan.h"
 #include "runtime/sim_backend.h"
 #include "sim/image_io.h"
@@ -24,8 +28,8 @@ namespace {
 struct SimArgs {
   std::string guideline, policy = "expert", out, split = "all";
   uint64_t seed = 0;
-  int seeds = 20, branch_seeds = 100, max_steps = 40;
-  bool json_out = false;
+  int seeds = 20, branch_seeds = 100, max_steps = 0, first_seed = 0, jobs = 1;
+  bool json_out = false, diagnose = false;
 };
 
 void cmd_scan(const SimArgs& a) {
@@ -34,7 +38,7 @@ void cmd_scan(const SimArgs& a) {
   const Guideline& g = hb.get(a.guideline);
   rt::EpisodeOptions opt;
   opt.max_steps = a.max_steps;
-  const rt::ScanOutcome o = rt::run_sim_scan(hb, g, a.seed, nullptr, a.out, opt);
+  const rt::ScanOutcome o = rt::run_sim_scan(hb, g, a.seed, nullptr, a.out, opt, "", a.diagnose);
   if (a.json_out) {
     std::cout << o.summary.dump() << "\n";
     return;
@@ -44,6 +48,8 @@ void cmd_scan(const SimArgs& a) {
   std::printf("%s: %s after %zu steps (%.0f ms)%s\n", g.id.c_str(), o.success.success ? "SUCCESS" : "FAILURE",
               o.episode.history.steps.size(), o.episode.wall_ms,
               o.success.success ? "" : (" — " + o.success.failure).c_str());
+  if (a.diagnose)
+    for (const json& d : o.summary.at("diagnosis")) std::printf("%s\n", d.dump().c_str());
   if (!a.out.empty()) std::printf("wrote %s/episode.jsonl, summary.json and sweep images\n", a.out.c_str());
 }
 
@@ -97,27 +103,70 @@ std::set<std::string> possible_branches(const Guideline& g) {
   return s;
 }
 
+// The load average, printed next to wall-clock numbers (the machine is shared).
+std::string load_average() {
+  std::ifstream f("/proc/loadavg");
+  std::string s;
+  std::getline(f, s);
+  const size_t sp = s.find(' ', s.find(' ', s.find(' ') + 1) + 1);
+  return sp == std::string::npos ? "unknown" : s.substr(0, sp);
+}
+
 void cmd_coverage(const SimArgs& a) {
   const Handbook hb = Handbook::load(handbook_dir());
+  rt::EpisodeOptions opt;
+  opt.max_steps = a.max_steps;
+  const std::vector<const Guideline*> gs = hb.split(a.split);
+  const int n = std::max(a.seeds, a.branch_seeds);
+  // Every (guideline, seed) examination on `jobs` threads (one simulator and expert per episode, so the
+  // outcomes do not depend on the thread count); only the summaries and branch sets are kept.
+  struct Result {
+    bool success = false;
+    std::string failure;
+    int steps = 0;
+    std::set<std::string> branches;
+  };
+  std::vector<Result> res(gs.size() * size_t(n));
+  std::atomic<size_t> next{0};
+  std::vector<std::exception_ptr> errors(size_t(std::max(1, a.jobs)));
+  std::vector<std::thread> pool;
+  for (int w = 0; w < std::max(1, a.jobs); ++w)
+    pool.emplace_back([&, w] {
+      try {
+        for (size_t j = next++; j < res.size(); j = next++) {
+          const rt::ScanOutcome o = rt::run_sim_scan(hb, *gs[j / size_t(n)], uint64_t(a.first_seed) + j % size_t(n), nullptr, "", opt);
+          Result& r = res[j];
+          r.success = o.success.success;
+          r.failure = o.success.failure;
+          r.steps = int(o.episode.history.steps.size());
+          for (const rt::BranchEvent& b : o.branches) r.branches.insert(b.key());
+        }
+      } catch (...) {
+        errors[size_t(w)] = std::current_exception();
+        next = res.size();
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
   json rows = json::array();
   int total = 0, ok = 0, nb_possible = 0, nb_taken = 0;
-  std::map<std::string, int> failures;
-  for (const Guideline* g : hb.split(a.split)) {
+  for (size_t gi = 0; gi < gs.size(); ++gi) {
+    const Guideline* g = gs[gi];
     const std::set<std::string> possible = possible_branches(*g);
     std::set<std::string> taken;
-    int g_ok = 0;
-    const int n = std::max(a.seeds, a.branch_seeds);
+    int g_ok = 0, g_ok_all = 0, most_steps = 0;
     json failed_seeds = json::array();
-    int g_ok_all = 0;
     for (int s = 0; s < n; ++s) {
-      const rt::ScanOutcome o = rt::run_sim_scan(hb, *g, uint64_t(s));
-      for (const rt::BranchEvent& b : o.branches) taken.insert(b.key());
+      const Result& r = res[gi * size_t(n) + size_t(s)];
+      taken.insert(r.branches.begin(), r.branches.end());
+      most_steps = std::max(most_steps, r.steps);
       if (s < a.seeds) {
         ++total;
-        if (o.success.success) ++ok, ++g_ok;
-        else failed_seeds.push_back({{"seed", s}, {"failure", o.success.failure}}), ++failures[o.success.failure.substr(0, 40)];
+        if (r.success) ++ok, ++g_ok;
+        else failed_seeds.push_back({{"seed", a.first_seed + s}, {"failure", r.failure}});
       }
-      if (o.success.success) ++g_ok_all;
+      if (r.success) ++g_ok_all;
     }
     json missing = json::array();
     for (const auto& b : possible)
@@ -126,18 +175,21 @@ void cmd_coverage(const SimArgs& a) {
     nb_taken += int(possible.size() - missing.size());
     rows.push_back({{"guideline", g->id}, {"success", g_ok}, {"seeds", a.seeds}, {"success_all_seeds", g_ok_all},
                     {"branch_seeds", n}, {"branches", possible.size()}, {"branches_taken", possible.size() - missing.size()},
-                    {"missing", missing}, {"failed", failed_seeds}});
+                    {"missing", missing}, {"failed", failed_seeds}, {"most_steps", most_steps},
+                    {"worst_case_steps", worst_case_steps(*g)}});
     if (!a.json_out)
-      std::printf("%-28s success %2d/%d (%3d/%d seeds)  branches %zu/%zu%s\n", g->id.c_str(), g_ok, a.seeds, g_ok_all, n,
-                  possible.size() - missing.size(), possible.size(), missing.empty() ? "" : ("  missing " + missing.dump()).c_str());
+      std::printf("%-28s success %2d/%d (%3d/%d seeds)  branches %zu/%zu  steps <= %d (limit %d)%s\n", g->id.c_str(), g_ok, a.seeds,
+                  g_ok_all, n, possible.size() - missing.size(), possible.size(), most_steps,
+                  a.max_steps > 0 ? a.max_steps : worst_case_steps(*g), missing.empty() ? "" : ("  missing " + missing.dump()).c_str());
   }
-  const json report = {{"guidelines", rows}, {"episodes", total}, {"successes", ok},
+  const json report = {{"guidelines", rows}, {"episodes", total}, {"successes", ok}, {"first_seed", a.first_seed},
                        {"success_rate", total ? double(ok) / total : 0.0}, {"branches", nb_possible},
-                       {"branches_taken", nb_taken}};
+                       {"branches_taken", nb_taken}, {"load_average", load_average()}};
   if (a.json_out) std::cout << report.dump(2) << "\n";
   else
-    std::printf("success %d/%d = %.1f%% over %d seeds × %zu guidelines; branches taken %d/%d (over %d seeds)\n", ok, total,
-                total ? 100.0 * ok / total : 0.0, a.seeds, rows.size(), nb_taken, nb_possible, std::max(a.seeds, a.branch_seeds));
+    std::printf("success %d/%d = %.1f%% over seeds %d-%d x %zu guidelines; branches taken %d/%d (over %d seeds); load average %s\n",
+                ok, total, total ? 100.0 * ok / total : 0.0, a.first_seed, a.first_seed + a.seeds - 1, rows.size(), nb_taken,
+                nb_possible, n, load_average().c_str());
 }
 
 }  // namespace
@@ -151,7 +203,8 @@ void register_sim(CLI::App& app) {
   scan->add_option("--seed", a.seed, "Patient seed");
   scan->add_option("--policy", a.policy, "Policy (expert)");
   scan->add_option("--out", a.out, "Directory for episode.jsonl, summary.json and sweep PNGs");
-  scan->add_option("--max-steps", a.max_steps, "Step limit");
+  scan->add_option("--max-steps", a.max_steps, "Step limit (default 0 = the guideline's worst-case length from its annotations)");
+  scan->add_flag("--diagnose", a.diagnose, "Also compare the target's segmentation in the final sweep with the ground truth (developers)");
   scan->add_flag("--json", a.json_out, "Print one JSON object {guideline, seed, success, steps, tools, branches, failure}");
   scan->callback([] { cmd_scan(a); });
   auto* pat = sim->add_subcommand("patient", "Render a virtual patient: depth image, sample frames, landmarks");
@@ -162,6 +215,9 @@ void register_sim(CLI::App& app) {
   cov->add_option("--seeds", a.seeds, "Seeds 0..N-1 for the success rate (default 20)");
   cov->add_option("--branch-seeds", a.branch_seeds, "Seeds 0..M-1 searched for branch coverage (default 100)");
   cov->add_option("--split", a.split, "train | heldout | all");
+  cov->add_option("--first-seed", a.first_seed, "First seed (default 0)");
+  cov->add_option("--max-steps", a.max_steps, "Step limit (default 0 = each guideline's worst-case length)");
+  cov->add_option("--jobs", a.jobs, "Examinations run in parallel threads (default 1; results do not depend on it)");
   cov->add_flag("--json", a.json_out, "Print the report as JSON");
   cov->callback([] { cmd_coverage(a); });
 }

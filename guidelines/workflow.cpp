@@ -1,6 +1,10 @@
 // Implementation of the guideline workflow state machine.
 #include "guidelines/workflow.h"
 
+#include <algorithm>
+#include <map>
+#include <utility>
+
 namespace russ {
 
 GuidelineWorkflow::GuidelineWorkflow(const Guideline& g)
@@ -51,6 +55,43 @@ StepDecision GuidelineWorkflow::advance(const ObservationVars& vars) {
     d.jump_count = taken;
   }
   return settle(current_ + 1, vars, d);
+}
+
+namespace {
+
+// Longest walk from arriving at step `i` (before its `when` is checked) with `jumps` taken so far. The state
+// strictly grows (the index moves forward or a jump count rises), so the recursion terminates.
+int longest_walk(const Guideline& g, int i, std::vector<int>& jumps, std::map<std::pair<int, std::vector<int>>, int>& memo) {
+  const int n = static_cast<int>(g.steps.size());
+  if (i < 0 || i >= n) return 0;
+  const auto key = std::make_pair(i, jumps);
+  if (auto it = memo.find(key); it != memo.end()) return it->second;
+  const GuidelineStep& s = g.steps[static_cast<size_t>(i)];
+  int best = 0;
+  if (s.when) best = longest_walk(g, i + 1, jumps, memo);  // skipped
+  int performed = 1;
+  if (!s.terminal) {
+    const bool can_jump = s.then && jumps[static_cast<size_t>(i)] < s.then->max;
+    const bool must_jump = can_jump && !s.then->when;
+    int after = must_jump ? 0 : longest_walk(g, i + 1, jumps, memo);
+    if (can_jump) {
+      ++jumps[static_cast<size_t>(i)];
+      after = std::max(after, longest_walk(g, g.step_index(s.then->step), jumps, memo));
+      --jumps[static_cast<size_t>(i)];
+    }
+    performed += after;
+  }
+  best = std::max(best, performed);
+  memo[key] = best;
+  return best;
+}
+
+}  // namespace
+
+int worst_case_steps(const Guideline& g) {
+  std::vector<int> jumps(g.steps.size(), 0);
+  std::map<std::pair<int, std::vector<int>>, int> memo;
+  return longest_walk(g, 0, jumps, memo);
 }
 
 }  // namespace russ

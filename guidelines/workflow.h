@@ -51,4 +51,10 @@ class GuidelineWorkflow {
   std::vector<int> visits_;
 };
 
+// The most steps any walk of the annotations can take (each performed step counts once, terminal included):
+// the longest path over (step, jumps taken per step) when every `when` may hold or not and every conditional
+// `then` may fire or not up to its `max`. An episode limit at least this large never cuts off a policy that
+// follows the guideline (the expert's step limit defaults to it).
+int worst_case_steps(const Guideline& g);
+
 }  // namespace russ

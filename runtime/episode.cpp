@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "common/error.h"
+#include "guidelines/workflow.h"
 
 namespace russ::rt {
 
@@ -61,7 +62,8 @@ Episode run_episode(Policy& policy, ToolBox& tools, const ToolCatalog& catalog, 
     ep.end = EpisodeEnd::Stopped;
     return true;
   };
-  for (int step = 0; step < opt.max_steps; ++step) {
+  const int max_steps = opt.max_steps > 0 ? opt.max_steps : worst_case_steps(guideline);
+  for (int step = 0; step < max_steps; ++step) {
     if (stop_requested()) break;
     StepRecord rec;
     rec.step = step;

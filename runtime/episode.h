@@ -55,7 +55,9 @@ enum class EpisodeEnd { Finished, StepLimit, SafetyAbort, Stopped };
 const char* episode_end_name(EpisodeEnd e);
 
 struct EpisodeOptions {
-  int max_steps = 40;
+  // Step limit; 0 (the default) = the guideline's worst-case length from its annotations
+  // (guidelines/workflow.h worst_case_steps), so that a policy following the guideline is never cut off.
+  int max_steps = 0;
   int max_safety_refusals = 3;        // this many refused commands abort the episode
   std::string log_path;               // JSONL, one line per step; "" = no log
   // Called after every step with the record and the prompt-visible history before it (audit logs, consoles).

@@ -5,7 +5,9 @@
 
 #include "common/files.h"
 #include "runtime/confidence_map.h"
+#include "runtime/segmentation.h"
 #include "runtime/sim_backend.h"
+#include "sim/anatomy.h"
 #include "sim/image_io.h"
 
 namespace russ::rt {
@@ -13,8 +15,9 @@ namespace russ::rt {
 using nlohmann::json;
 
 ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, Policy* policy, const std::string& out_dir,
-                         const EpisodeOptions& options, const std::string& task_in) {
+                         const EpisodeOptions& options, const std::string& task_in, bool diagnose) {
   SimBackend sim(seed, g.patient_position, g.organ, g.side);
+  sim.keep_labels(diagnose);
   ToolBox tools(hb.catalog, sim.devices(), population_atlas(), g.patient_position);
   ExpertPolicy expert;
   Policy& pol = policy ? *policy : expert;
@@ -47,6 +50,35 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
                  {"visible_mm2", int(out.success.best_visible_mm2)},
                  {"section_mm2", int(out.success.best_section_mm2)},
                  {"wall_ms", out.episode.wall_ms}};
+  if (diagnose) {
+    json diag = json::array();
+    for (const UltrasoundFrame& f : tools.state().last_sweep) {
+      const Detection d = segment_organ(f, g.organ);
+      const sim::OrganSection& t = sim.truth(f.id);
+      const std::vector<uint8_t>* lab = sim.labels(f.id);
+      std::string under = "-";
+      if (d.found && lab && d.line >= 0 && d.sample >= 0)
+        under = sim::organ_name(sim::Organ((*lab)[size_t(d.line) * f.samples + d.sample]));
+      // Where the target's nearest shape (with the respiratory shift at the frame's time) lies relative to
+      // the image plane: signed elevation distance, in-plane lateral and depth (mm).
+      const sim::World& w = sim.world();
+      const sim::Rigid body = w.body_pose();
+      const double shift = w.resp_shift(f.time_s);
+      double best_el = 1e9, best_lat = 0, best_dep = 0;
+      for (const sim::Shape& sh : w.patient().shapes()) {
+        if (sh.organ != sim.target()) continue;
+        const Vec3 c = body.apply(sh.e.center + Vec3(0, -sh.resp_gain * shift, 0)) - f.probe_pose.p;
+        const double el = c.dot(f.probe_pose.R.col(1));
+        if (std::abs(el) < std::abs(best_el))
+          best_el = el, best_lat = c.dot(f.probe_pose.R.col(0)), best_dep = c.dot(f.probe_pose.R.col(2));
+      }
+      diag.push_back({{"frame", f.id}, {"target_elevation_mm", int(std::lround(best_el * 1e3))},
+                      {"target_lateral_mm", int(std::lround(best_lat * 1e3))}, {"target_depth_mm", int(std::lround(best_dep * 1e3))}, {"found", d.found}, {"area_mm2", int(d.area_mm2)}, {"lateral_mm", int(d.lateral_mm)},
+                      {"depth_mm", int(d.depth_mm)}, {"label_under_centroid", under}, {"true_visible_mm2", int(t.visible_mm2)},
+                      {"true_section_mm2", int(t.area_mm2)}, {"true_lateral_mm", int(t.lateral_mm)}, {"true_depth_mm", int(t.depth_mm)}});
+    }
+    out.summary["diagnosis"] = diag;
+  }
   if (!out_dir.empty()) {
     write_file_atomic(out_dir + "/summary.json", out.summary.dump(2) + "\n");
     const auto& sweep = tools.state().last_sweep;

@@ -24,7 +24,10 @@ struct ScanOutcome {
 };
 
 // `policy` null: the expert. `out_dir` "": write nothing. `task` "": the guideline's first example query.
+// `diagnose`: the summary gets "diagnosis", per frame of the final sweep the target's segmentation against the
+// ground truth (the organ label under the detection's centroid, the true visible section) — for developers.
 ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, Policy* policy = nullptr,
-                         const std::string& out_dir = "", const EpisodeOptions& options = {}, const std::string& task = "");
+                         const std::string& out_dir = "", const EpisodeOptions& options = {}, const std::string& task = "",
+                         bool diagnose = false);
 
 }  // namespace russ::rt

@@ -101,7 +101,7 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
   cv::Mat labels;
   const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
   struct Acc {
-    double area = 0, lat = 0, dep = 0;
+    double area = 0, lat = 0, dep = 0, li = 0, ki = 0;
     Vec3 pos = Vec3::Zero();
   };
   std::vector<Acc> acc(n);
@@ -144,6 +144,7 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
         c->lat += a * r * std::sin(th);
         c->dep += a * (r * std::cos(th) - f.radius_m * 1e3);
         c->pos += a * p;
+        c->li += a * i, c->ki += a * k;
       }
     }
   }
@@ -198,6 +199,7 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
       best.lateral_mm = lat;
       best.depth_mm = dep;
       best.position = c.pos / c.area;
+      best.line = int(std::lround(c.li / c.area)), best.sample = int(std::lround(c.ki / c.area));
     }
   }
   return best;

@@ -32,6 +32,7 @@ struct Detection {
   double depth_mm = 0;              // centroid below the probe face
   double shadowed_fraction = 0;     // scanlines ending in an acoustic shadow or without signal
   Vec3 position = Vec3::Zero();     // centroid in the base frame
+  int line = -1, sample = -1;       // centroid on the pre-scan grid (diagnostics)
 };
 
 Detection segment_organ(const UltrasoundFrame& frame, const std::string& organ);

@@ -218,6 +218,7 @@ ToolResult ToolBox::plan_trajectory(const json& a) {
   state_.trajectory = plan.trajectory;
   state_.tilt_rad = 0;
   state_.refined_shift_mm = 0;
+  state_.search_moves = 0;
   const double len = plan.trajectory.length_m() * 1e3;
   r.observes = {{"planned", true}, {"waypoints", int(plan.trajectory.waypoints.size())}, {"path_length_mm", std::round(len * 10) / 10}};
   r.details["notes"] = plan.notes;
@@ -327,7 +328,30 @@ ToolResult ToolBox::refine_trajectory(const json& a) {
   if (!visible) {
     r.observes["shadowing"] = shadowing;
     r.observation = "The " + organ + " was not found in the sweep (" + std::to_string(found) + " of " +
-                    std::to_string(det.size()) + " frames)" + (shadowing ? "; large parts of the image are shadowed." : ".");
+                    std::to_string(det.size()) + " frames)";
+    // Search: the organ lies beside the swept planes, so move the path across them (along the probe's
+    // elevation axis) by the allowed shift, first to one side, then to the other — what a sonographer does
+    // when the structure is not in view. Two moves per plan; shadowing is a window problem, not a miss.
+    const double moves[2] = {max_shift, -2 * max_shift};
+    if (!shadowing && state_.body && !state_.nodes.empty() && state_.search_moves < 2 && max_shift > 0) {
+      const double m = moves[state_.search_moves];
+      std::vector<PathNode> moved;
+      for (const Waypoint& w : state_.trajectory.waypoints) {
+        const Vec3 p = w.surface_point + w.pose.R.col(1) * (m * 1e-3);
+        moved.push_back({state_.body->to_body(p).y(), state_.body->phi_of(p)});
+      }
+      const Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
+      if (plan.ok) {
+        state_.nodes = plan.nodes;
+        state_.trajectory = plan.trajectory;
+        ++state_.search_moves;
+        r.observes["trajectory_refined"] = true;
+        r.observation += "; moved the path " + num(std::abs(m)) + " mm across the image plane to search " +
+                         (state_.search_moves == 1 ? "on one side." : "on the other side.");
+        return r;
+      }
+    }
+    r.observation += shadowing ? "; large parts of the image are shadowed." : ".";
     return r;
   }
   const double offset = lat / wsum;

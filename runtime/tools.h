@@ -38,6 +38,7 @@ struct ExamState {
   double last_force_n = 0;
   int sweeps = 0;
   double refined_shift_mm = 0;           // total refinement shift applied
+  int search_moves = 0;                  // moves across the image plane after the organ was not found
 };
 
 struct ToolResult {

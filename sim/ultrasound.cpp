@@ -52,6 +52,7 @@ double texture(const Vec3& p, uint64_t seed) {
 }
 
 constexpr double kSpecularGain = 4.0;
+constexpr double kLn10 = 2.302585092994045684;
 constexpr double kNoiseFloor = 3e-6;  // ≈ -55 dB electronic noise
 
 }  // namespace
@@ -107,10 +108,21 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
   const Vec3 centre = apex - spec.radius_m * pz;
   const uint64_t speckle_seed = P.seed() * 7919 + 17, texture_seed = P.seed() * 104729 + 3;
 
-  std::vector<float> inten(size_t(N) * S, 0.f);
-  std::vector<Interval> hits;
-  hits.reserve(64);
-  std::vector<uint8_t> lab_t(S), lab_o(S);
+  // Scratch buffers reused across frames of a thread (a fresh 128 KiB allocation per frame costs page faults).
+  static thread_local std::vector<float> inten, tmp;
+  static thread_local std::vector<Interval> hits;
+  static thread_local std::vector<uint8_t> lab_t, lab_o;
+  static thread_local std::vector<int> near_plane;
+  inten.assign(size_t(N) * S, 0.f);
+  tmp.resize(inten.size());
+  lab_t.resize(S), lab_o.resize(S);
+  // Every scanline lies in the image plane (through `centre`, spanned by px and pz): a shape whose bounding
+  // sphere misses that plane misses every line of the frame.
+  const Vec3 plane_n = px.cross(pz).normalized();
+  near_plane.clear();
+  for (size_t si = 0; si < shapes.size(); ++si)
+    if (std::abs(plane_n.dot(shapes[si].e.center + offsets[si] - centre)) <= shapes[si].e.bound * (1 + 1e-9) + 1e-9)
+      near_plane.push_back(int(si));
   // Fully developed speckle: exponentially distributed intensity, drawn through a 4096-entry quantile table.
   static const std::vector<double> exp_lut = [] {
     std::vector<double> v(4096);
@@ -146,7 +158,8 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
     // Organ intervals along the ray.
     hits.clear();
     const double tmax = spec.depth_m;
-    for (size_t si = 0; si < shapes.size(); ++si) {
+    for (const int sj : near_plane) {
+      const size_t si = size_t(sj);
       double a0, a1;
       if (shapes[si].e.intersect(o - offsets[si], d, a0, a1) && a1 > 0 && a0 < tmax)
         hits.push_back({a0, a1, shapes[si].priority, int(si)});
@@ -157,11 +170,19 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
     for (int k = 0; k < S; ++k) {
       const Vec3 p = o + d * spec.sample_depth(k);
       Tissue t;
-      if (!torso.inside(p)) t = Tissue::Outside;
+      // Torso::inside and Torso::depth_below_skin inlined (one normalised radius per sample); the muscle
+      // thickness (0.009–0.029 m) is only needed between the fat and 2.9 cm below it.
+      const double xn = p.x() / torso.a, zn = p.z() / torso.b, r = std::sqrt(xn * xn + zn * zn);
+      if (!(p.y() >= torso.y0 && p.y() <= torso.y1 && r <= 1.0)) t = Tissue::Outside;
       else {
-        const double dep = torso.depth_below_skin(p);
-        const double muscle = 0.009 + 0.02 * std::pow(std::max(0.0, -p.z() / torso.b), 3);
-        t = dep < 0.0018 ? Tissue::Skin : dep < fat ? Tissue::Fat : dep < fat + muscle ? Tissue::Muscle : Tissue::Viscera;
+        const double dep = r < 1e-9 ? std::min(torso.a, torso.b) : (1.0 - r) * std::sqrt(p.x() * p.x() + p.z() * p.z()) / r;
+        if (dep < 0.0018) t = Tissue::Skin;
+        else if (dep < fat) t = Tissue::Fat;
+        else if (dep >= fat + 0.029) t = Tissue::Viscera;
+        else {
+          const double muscle = 0.009 + 0.02 * std::pow(std::max(0.0, -p.z() / torso.b), 3);
+          t = dep < fat + muscle ? Tissue::Muscle : Tissue::Viscera;
+        }
       }
       lab_t[k] = uint8_t(t);
       lab_o[k] = uint8_t(t == Tissue::Muscle ? Organ::Muscle : Organ::None);
@@ -198,7 +219,7 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
         const uint64_t hsh = hash3(int64_t(std::floor(q.x() * 2000)), int64_t(std::floor(q.y() * 2000)),
                                    int64_t(std::floor(q.z() * 2500)), speckle_seed + t);
         // Low-frequency texture, refreshed every 4th sample (its lattice is 6 mm, a sample 0.6 mm).
-        if (lut.het[t] > 0 && (k & 3) == 0) tex_gain = std::pow(10.0, lut.het[t] * texture(q, texture_seed + t) / 10.0);
+        if (lut.het[t] > 0 && (k & 3) == 0) tex_gain = std::exp(kLn10 / 10.0 * lut.het[t] * texture(q, texture_seed + t));
         v += lut.echo[t] * exp_lut[hsh >> 52] * (lut.het[t] > 0 ? tex_gain : 1.0) * I;
       }
       if (reverb_at > 0 && k > reverb_at && k % reverb_at == 0) v += reverb_amp * std::pow(0.2, double(k / reverb_at));
@@ -210,7 +231,6 @@ SimFrame render_frame(const World& world, const Rigid& probe_pose, double force_
     }
   }
   // PSF: separable [1 2 1]/4 axially and laterally on the pre-scan grid, then log compression.
-  std::vector<float> tmp(inten.size());
   for (int i = 0; i < N; ++i)
     for (int k = 0; k < S; ++k) {
       const float a = inten[size_t(i) * S + std::max(0, k - 1)], b = inten[size_t(i) * S + k],

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "bench/bench_clock.h"
 #include "guidelines/handbook.h"
 #include "runtime/confidence_map.h"
 #include "runtime/scan.h"
@@ -31,28 +32,34 @@ int main(int argc, char** argv) {
   p.R.col(1) = p.R.col(2).cross(p.R.col(0));
   p.t = B.apply(T.surface(y, phi));
   const sim::SimFrame f = sim::render_frame(w, p, 8.0);
-  double cm_ms[2] = {0, 0};
+  double cm_ms[2] = {0, 0}, cm_cpu_ms[2] = {0, 0};
   for (int v = 0; v < 2; ++v) {
     rt::ConfidenceParams prm;
     prm.neighbours = v == 0 ? 4 : 8;
     rt::confidence_map(f.bmode, 128, 256, prm);  // symbolic analysis once per grid size
     const int reps = 10;
     auto t0 = std::chrono::steady_clock::now();
+    const double c0 = russ::bench::thread_cpu_ms();
     for (int r = 0; r < reps; ++r) rt::confidence_map(f.bmode, 128, 256, prm);
     cm_ms[v] = ms_since(t0) / reps;
+    cm_cpu_ms[v] = (russ::bench::thread_cpu_ms() - c0) / reps;
   }
   const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
   int episodes = 0, steps = 0;
   auto t0 = std::chrono::steady_clock::now();
+  const double c0 = russ::bench::thread_cpu_ms();
   for (const Guideline& g : hb.guidelines)
     for (int s = 0; s < seeds; ++s) {
       const rt::ScanOutcome o = rt::run_sim_scan(hb, g, uint64_t(s));
       ++episodes;
       steps += int(o.episode.history.steps.size());
     }
-  const double ep_ms = ms_since(t0) / episodes;
-  std::printf("{\"bench\": \"runtime\", \"ms_per_confidence_map_128x256_4nb\": %.2f, \"ms_per_confidence_map_128x256_8nb\": %.2f, "
-              "\"episodes\": %d, \"mean_steps\": %.1f, \"ms_per_expert_episode\": %.1f}\n",
-              cm_ms[0], cm_ms[1], episodes, double(steps) / episodes, ep_ms);
+  const double ep_ms = ms_since(t0) / episodes, ep_cpu_ms = (russ::bench::thread_cpu_ms() - c0) / episodes;
+  std::printf("{\"bench\": \"runtime\", \"ms_per_confidence_map_128x256_4nb\": %.2f, \"cpu_ms_per_confidence_map_128x256_4nb\": %.2f, "
+              "\"ms_per_confidence_map_128x256_8nb\": %.2f, \"cpu_ms_per_confidence_map_128x256_8nb\": %.2f, "
+              "\"episodes\": %d, \"mean_steps\": %.1f, \"ms_per_expert_episode\": %.1f, \"cpu_ms_per_expert_episode\": %.1f, "
+              "\"load_average\": \"%s\"}\n",
+              cm_ms[0], cm_cpu_ms[0], cm_ms[1], cm_cpu_ms[1], episodes, double(steps) / episodes, ep_ms, ep_cpu_ms,
+              russ::bench::load_average().c_str());
   return 0;
 }

@@ -5,11 +5,13 @@
 #include <cstdlib>
 #include <vector>
 
+#include "bench/bench_clock.h"
 #include "sim/rgbd.h"
 #include "sim/ultrasound.h"
 #include "sim/world.h"
 
 using namespace russ::sim;
+
 
 int main(int argc, char** argv) {
   const int frames = argc > 1 ? std::atoi(argv[1]) : 400;
@@ -17,6 +19,7 @@ int main(int argc, char** argv) {
   for (uint64_t s = 0; s < 4; ++s) worlds.emplace_back(s, Position::Supine, Organ::Liver);
   double sink = 0;
   auto t0 = std::chrono::steady_clock::now();
+  double c0 = russ::bench::thread_cpu_ms();
   for (int i = 0; i < frames; ++i) {
     World& w = worlds[i % 4];
     const Torso& T = w.patient().torso();
@@ -32,6 +35,7 @@ int main(int argc, char** argv) {
     sink += render_frame(w, p, 8.0).bmode[1000];
   }
   const double frame_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / frames;
+  const double frame_cpu_ms = (russ::bench::thread_cpu_ms() - c0) / frames;
   Rigid cam;
   cam.R << 0, -1, 0, -1, 0, 0, 0, 0, -1;
   cam.t = Vec3(0.08, 0, 0.75);
@@ -39,7 +43,8 @@ int main(int argc, char** argv) {
   const int views = 50;
   for (int i = 0; i < views; ++i) sink += capture_depth(worlds[i % 4], cam, {}, i).points.size();
   const double view_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / views;
-  std::printf("{\"bench\": \"sim\", \"frames\": %d, \"ms_per_us_frame\": %.3f, \"ms_per_rgbd_view\": %.3f, \"checksum\": %.3f}\n",
-              frames, frame_ms, view_ms, sink);
+  std::printf("{\"bench\": \"sim\", \"frames\": %d, \"ms_per_us_frame\": %.3f, \"cpu_ms_per_us_frame\": %.3f, "
+              "\"ms_per_rgbd_view\": %.3f, \"checksum\": %.3f, \"load_average\": \"%s\"}\n",
+              frames, frame_ms, frame_cpu_ms, view_ms, sink, russ::bench::load_average().c_str());
   return 0;
 }

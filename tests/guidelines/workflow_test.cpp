@@ -1,6 +1,8 @@
 // Tests of the guideline workflow state machine (when/then/goto/max semantics) on the kidney guideline.
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "guidelines/handbook.h"
 #include "guidelines/workflow.h"
 
@@ -75,4 +77,28 @@ TEST(Workflow, NotVisibleRepositionsThenGivesUpAfterOneRestart) {
   EXPECT_EQ(id(g, end), "give_up");
   EXPECT_TRUE(end.jump_exhausted);
   EXPECT_EQ(id(g, w.advance(v)), "<end>");
+}
+
+// Kidney: capture, plan, then the sweep loop with still ×2, contact ×3 and refine ×2 jumps back to the sweep,
+// and one restart from the capture. Longest walk (by hand): 2 + still passes 2×2 + contact passes 3×3 +
+// refine passes 2×4 + sweep…reposition 5 + capture, plan 2 + sweep…reposition, done 6 = 36.
+TEST(Workflow, WorstCaseStepsIsTheLongestWalkTheAnnotationsAllow) {
+  const Guideline& g = kidney();
+  EXPECT_EQ(worst_case_steps(g), 36);
+  // No walk with any observations gets longer: random variable assignments at every step.
+  std::mt19937 rng(7);
+  int longest = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    GuidelineWorkflow w(g);
+    auto coin = [&] { return json(std::uniform_int_distribution<int>(0, 1)(rng) == 1); };
+    auto vars = [&] {
+      return ObservationVars{{"patient_moved", coin()}, {"contact_adjusted", coin()}, {"trajectory_refined", coin()},
+                             {"organ_visible", coin()}};
+    };
+    int steps = w.start(vars()).step >= 0 ? 1 : 0;
+    while (w.advance(vars()).step >= 0) ++steps;
+    longest = std::max(longest, steps);
+    ASSERT_LE(steps, worst_case_steps(g));
+  }
+  EXPECT_GE(longest, 20);  // the random walks do reach long loops
 }
