@@ -14,4 +14,5 @@ if(TARGET russ_deploy)
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(RUSS_HTTPLIB_T REQUIRED IMPORTED_TARGET cpp-httplib)
   russ_add_test(deploy_model SOURCES deploy_model_test.cpp LIBS russ_deploy PkgConfig::RUSS_HTTPLIB_T)
+  add_dependencies(test_deploy_model russ)  # runs `russ eval --bundle` and `russ run --bundle`
 endif()

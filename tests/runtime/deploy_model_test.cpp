@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "common/files.h"
+#include "common/text.h"
 #include "eval/evaluate.h"
 #include "guidelines/handbook.h"
 #include "model/checkpoint.h"
@@ -134,6 +135,66 @@ TEST(DeployModel, RunOnTheSimulatorHasEvalsClosedLoopOutcomeForTheSameSeed) {
       EXPECT_TRUE(file_exists(dir + "/" + g->id + "/report.md"));
       EXPECT_TRUE(file_exists(dir + "/" + g->id + "/audit.jsonl"));
     }
+  }
+}
+
+namespace {
+
+int run_russ(const std::string& args, std::string* output) {
+  const std::string cmd = std::string(RUSS_BINARY) + " " + args + " < /dev/null 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) output->append(buf, n);
+  const int status = pclose(p);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+}  // namespace
+
+// The commands themselves: a bundle exported from the pipeline layout whose eval used 4 steps and 48 new
+// tokens; `russ eval --bundle` and `russ run --bundle --guideline` (no limits given: both take the run's eval
+// settings from the manifest, not their own defaults of 40 steps / 320 tokens) give the same episode per
+// guideline and seed: success, steps, failure and the sequence of tools.
+TEST(DeployModel, RussRunWithABundleReproducesRussEvalEpisodeForEpisode) {
+  const std::string root = temp_dir("cli");
+  const std::string run = root + "/run";
+  fs::create_directories(run + "/sft");
+  fs::copy(open_bundle(fixture().random_bundle).model_dir(), run + "/sft/model", fs::copy_options::recursive);
+  write_file_atomic(run + "/sft/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
+  write_file_atomic(run + "/config.json", json{{"eval", {{"max_episode_steps", 4}, {"max_new_tokens", 48}, {"first_seed", 700}}}}.dump());
+  ExportOptions xo;
+  xo.run_dir = run;
+  xo.out_dir = root + "/bundle";
+  xo.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+  const json m = export_bundle(xo);
+  ASSERT_EQ(m["model"]["eval"]["status"], "missing");
+  const std::vector<const Guideline*> gs = {handbook().split("heldout")[0], handbook().split("heldout")[1]};
+  std::string log;
+  ASSERT_EQ(run_russ("eval --bundle " + xo.out_dir + " --guideline " + gs[0]->id + " --guideline " + gs[1]->id +
+                         " --success-seeds 1 --step-seeds 0 --first-seed 700 --out " + root + "/eval", &log), 0) << log;
+  const json ej = json::parse(read_file(root + "/eval/eval.json"));
+  EXPECT_EQ(ej["max_episode_steps"], 4);
+  EXPECT_EQ(ej["max_new_tokens"], 48);
+  std::vector<json> episodes;
+  for (const std::string& line : text::split(read_file(root + "/eval/episodes.jsonl"), '\n'))
+    if (!line.empty()) episodes.push_back(json::parse(line));
+  ASSERT_EQ(episodes.size(), 2u);
+  for (const json& e : episodes) {
+    const std::string g = e["guideline"], out = root + "/run_" + g;
+    log.clear();
+    run_russ("run --bundle " + xo.out_dir + " --guideline " + g + " --seed " + std::to_string(e["seed"].get<uint64_t>()) +
+             " --voice off --out " + out, &log);
+    ASSERT_TRUE(file_exists(out + "/summary.json")) << log;
+    EXPECT_NE(log.find("Limits: 4 steps, 48 new tokens"), std::string::npos) << log;
+    const json r = json::parse(read_file(out + "/summary.json"));
+    EXPECT_EQ(r["guideline"], g);
+    EXPECT_EQ(r["success"], e["success"]) << g;
+    EXPECT_EQ(r["steps"], e["steps"]) << g;
+    EXPECT_LE(r["steps"].get<int>(), 4) << g;
+    EXPECT_EQ(r.value("failure", json(nullptr)).is_null() ? "" : r["failure"].get<std::string>(), e["failure"].get<std::string>()) << g;
+    ASSERT_FALSE(e["tools"].empty()) << g;
+    EXPECT_EQ(r["tools"], e["tools"]) << g;
   }
 }
 
