@@ -53,7 +53,8 @@ int main(int argc, char** argv) {
   try {
     const Bundle bundle = open_bundle(bundle_dir);
     const Handbook hb = Handbook::load(bundle.handbook_dir());
-    auto policy = bundle_policy(bundle, hb.catalog);
+    const int max_new_tokens = bundle.eval_setting("max_new_tokens", 320);  // as `russ run` uses it
+    auto policy = bundle_policy(bundle, hb.catalog, true, max_new_tokens);
     const ChatTemplate tmpl(bundle.chat_template, hb.catalog.openai_tools());
 
     // russ run: real episodes, policy time per step.
@@ -93,7 +94,7 @@ int main(int argc, char** argv) {
     std::thread serving([&] { server.serve(); });
     const json tools = hb.catalog.openai_tools();
     auto one = [&](httplib::Client& c, const json& messages, double& ms) {
-      const json req = {{"messages", messages}, {"tools", tools}, {"max_tokens", 320}};
+      const json req = {{"messages", messages}, {"tools", tools}, {"max_tokens", max_new_tokens}};
       const auto t0 = std::chrono::steady_clock::now();
       auto res = c.Post("/v1/chat/completions", req.dump(), "application/json");
       bool ok = false;
@@ -139,6 +140,7 @@ int main(int argc, char** argv) {
                       {"model", bundle.manifest["model"]},
                       {"guidelines", gs.size()},
                       {"seed", seed},
+                      {"max_new_tokens", max_new_tokens},
                       {"steps", steps},
                       {"run", {{"policy_ms", quantiles(run_ms)}, {"valid_calls", valid}}},
                       {"serve_1_client", {{"request_ms", quantiles(serve_ms)}, {"tool_calls_valid", serve_valid}}},
