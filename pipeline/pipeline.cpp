@@ -15,6 +15,7 @@
 #include "eval/model_policy.h"
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
+#include "runtime/bundle.h"
 #include "runtime/expert.h"
 #include "trainer/base.h"
 #include "trainer/ppo.h"
@@ -27,26 +28,27 @@ namespace russ {
 
 void read_config(ConfigReader& r, EvalStageConfig& c) {
   r.accept("_comment");
-  r.one_of("split", c.split, {"heldout", "train", "all"});
-  r.optional("step_seeds", c.step_seeds);
-  r.optional("max_steps_per_guideline", c.max_steps_per_guideline);
-  r.optional("success_seeds", c.success_seeds);
-  int64_t first = static_cast<int64_t>(c.first_seed);
+  EvalOptions& e = c.run;
+  r.one_of("split", e.split, {"heldout", "train", "all"});
+  r.optional("step_seeds", e.step_seeds);
+  r.optional("max_steps_per_guideline", e.max_steps_per_guideline);
+  r.optional("success_seeds", e.success_seeds);
+  int64_t first = static_cast<int64_t>(e.first_seed);
   r.optional("first_seed", first);
-  c.first_seed = static_cast<uint64_t>(first);
-  r.optional("max_episode_steps", c.max_episode_steps);
+  e.first_seed = static_cast<uint64_t>(first);
+  r.optional("max_episode_steps", e.max_episode_steps);
   r.optional("max_new_tokens", c.max_new_tokens);
-  r.optional("batch_size", c.batch_size);
-  r.one_of("closed_loop", c.closed_loop, {"parallel", "lockstep"});
-  r.optional("workers", c.workers);
+  r.optional("batch_size", e.batch_size);
+  r.one_of("closed_loop", e.closed_loop, {"parallel", "lockstep"});
+  r.optional("workers", e.workers);
   r.optional("expert", c.expert);
-  if (c.workers < 1 || c.workers > 64) r.error("workers", "workers must be in [1, 64]");
+  if (e.workers < 1 || e.workers > 64) r.error("workers", "workers must be in [1, 64]");
   if (first < 0) r.error("first_seed", "first_seed must be >= 0");
-  if (c.step_seeds < 0) r.error("step_seeds", "step_seeds must be >= 0");
-  if (c.success_seeds < 0) r.error("success_seeds", "success_seeds must be >= 0");
-  if (c.max_episode_steps < 1) r.error("max_episode_steps", "max_episode_steps must be >= 1");
+  if (e.step_seeds < 0) r.error("step_seeds", "step_seeds must be >= 0");
+  if (e.success_seeds < 0) r.error("success_seeds", "success_seeds must be >= 0");
+  if (e.max_episode_steps < 1) r.error("max_episode_steps", "max_episode_steps must be >= 1");
   if (c.max_new_tokens < 16) r.error("max_new_tokens", "max_new_tokens must be >= 16");
-  if (c.batch_size < 1 || c.batch_size > 256) r.error("batch_size", "batch_size must be in [1, 256]");
+  if (e.batch_size < 1 || e.batch_size > 256) r.error("batch_size", "batch_size must be in [1, 256]");
 }
 
 void read_config(ConfigReader& r, PipelineConfig& c) {
@@ -74,7 +76,7 @@ void read_config(ConfigReader& r, PipelineConfig& c) {
 }
 
 json to_json(const PipelineConfig& c) {
-  const EvalStageConfig& e = c.eval;
+  const EvalOptions& e = c.eval.run;
   return {{"out", c.out},
           {"dataset", c.dataset},
           {"base_model", c.base_model},
@@ -84,8 +86,8 @@ json to_json(const PipelineConfig& c) {
           {"eval",
            {{"split", e.split}, {"step_seeds", e.step_seeds}, {"max_steps_per_guideline", e.max_steps_per_guideline},
             {"success_seeds", e.success_seeds}, {"first_seed", e.first_seed}, {"max_episode_steps", e.max_episode_steps},
-            {"max_new_tokens", e.max_new_tokens}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
-            {"workers", e.workers}, {"expert", e.expert}}}};
+            {"max_new_tokens", c.eval.max_new_tokens}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
+            {"workers", e.workers}, {"expert", c.eval.expert}}}};
 }
 
 namespace {
@@ -125,20 +127,42 @@ void copy_dir(const std::string& from, const std::string& to) {
   fs::rename(tmp, to);
 }
 
+// SHA-256 of every stage config file's content, by pipeline key: a restart is refused when a stage file changed
+// even though its path did not.
+json stage_file_hashes(const PipelineConfig& c) {
+  json h = json::object();
+  for (const auto& [key, path] : std::vector<std::pair<std::string, std::string>>{
+           {"dataset", c.dataset}, {"base_config", c.base_config}, {"sft", c.sft}, {"ppo", c.ppo}})
+    if (!path.empty()) h[key] = rt::sha256_file(path);
+  return h;
+}
+
+// A restart must use the config the run directory was started with: the same resolved pipeline config (stage file
+// paths, eval settings; `out` may differ) and the same content of every stage file. A run directory from before
+// the content hashes were recorded is checked on the paths only.
+void check_same_config(const std::string& path, const json& resolved) {
+  json before = json::parse(read_file(path), nullptr, false);
+  if (before.is_discarded() || !before.is_object())
+    fail(Location{path}, "not a JSON object", "delete the run directory to start again");
+  before["out"] = resolved["out"];
+  const json before_hashes = before.value("stage_sha256", json());
+  before.erase("stage_sha256");
+  json now = resolved;
+  now.erase("stage_sha256");
+  const std::string fix = "use another --out, or delete the run directory to start again";
+  if (before != now) fail(Location{path}, "this run directory was started with a different pipeline config", fix);
+  if (before_hashes.is_null()) return;
+  for (const auto& [key, sha] : resolved["stage_sha256"].items())
+    if (before_hashes.value(key, std::string()) != sha.get<std::string>())
+      fail(Location{path}, "the " + key + " stage config " + now[key].get<std::string>() +
+                               " changed since this run directory was started (its SHA-256 differs)",
+           "restore the file, or " + fix);
+}
+
 bool has_checkpoint(const std::string& run_dir) { return !trainer::latest_checkpoint(run_dir).empty(); }
 
 json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string& model_dir, const ChatTemplateConfig& tmpl,
                 const std::string& metrics, const std::string& out_dir) {
-  EvalOptions eo;
-  eo.split = ec.split;
-  eo.step_seeds = ec.step_seeds;
-  eo.max_steps_per_guideline = ec.max_steps_per_guideline;
-  eo.success_seeds = ec.success_seeds;
-  eo.first_seed = ec.first_seed;
-  eo.max_episode_steps = ec.max_episode_steps;
-  eo.batch_size = ec.batch_size;
-  eo.closed_loop = ec.closed_loop;
-  eo.workers = ec.workers;
   std::unique_ptr<rt::Policy> policy;
   if (model_dir.empty()) {
     policy = std::make_unique<rt::ExpertPolicy>();
@@ -149,10 +173,11 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
     policy = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const EvalRun run = evaluate_policy(hb, *policy, eo);
-  const json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", ec.step_seeds},
-                      {"success_seeds", ec.success_seeds}, {"first_seed", ec.first_seed}, {"batch_size", ec.batch_size},
-                      {"closed_loop", ec.closed_loop}, {"workers", ec.workers}, {"wall_s", seconds_since(t0)}};
+  const EvalRun run = evaluate_policy(hb, *policy, ec.run);
+  const EvalOptions& eo = ec.run;
+  const json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", eo.step_seeds},
+                      {"success_seeds", eo.success_seeds}, {"first_seed", eo.first_seed}, {"batch_size", eo.batch_size},
+                      {"closed_loop", eo.closed_loop}, {"workers", eo.workers}, {"wall_s", seconds_since(t0)}};
   write_eval_outputs(run, out_dir, metrics, extra);
   std::printf("%s", run.summary.markdown().c_str());
   return {{"step_accuracy", run.summary.step_accuracy.value()}, {"success_rate", run.summary.success.value()},
@@ -172,14 +197,9 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
   if (!opt.out.empty()) cfg.out = opt.out;
   const std::string run = fs::absolute(cfg.out).lexically_normal().string();
   make_dirs(run);
-  const json resolved = to_json(cfg);
-  if (file_exists(run + "/config.json")) {
-    json before = json::parse(read_file(run + "/config.json"), nullptr, false);
-    if (!before.is_discarded()) before["out"] = resolved["out"];
-    if (before != resolved)
-      fail(Location{run + "/config.json"}, "this run directory was started with a different pipeline config",
-           "use another --out, or delete the run directory to start again");
-  }
+  json resolved = to_json(cfg);
+  resolved["stage_sha256"] = stage_file_hashes(cfg);
+  if (file_exists(run + "/config.json")) check_same_config(run + "/config.json", resolved);
   write_file_atomic(run + "/config.json", resolved.dump(2) + "\n");
   StageState state(run + "/state.json");
   const Handbook hb = Handbook::load(opt.handbook_dir);

@@ -22,21 +22,20 @@
 #include <nlohmann/json.hpp>
 
 #include "common/config.h"
+#include "eval/evaluate.h"
 
 namespace russ {
 
+// The evaluation stage: russ eval's own options (the guideline subset stays the whole split) plus what the
+// pipeline adds. Only the default episode length differs from `russ eval`'s.
 struct EvalStageConfig {
-  std::string split = "heldout";
-  int step_seeds = 2;               // expert episodes per guideline for step-wise accuracy
-  int max_steps_per_guideline = 0;  // 0 = every step
-  int success_seeds = 10;           // closed-loop episodes per guideline (paper: >= 10)
-  uint64_t first_seed = 90000;
-  int max_episode_steps = 30;
+  EvalOptions run = [] {
+    EvalOptions o;
+    o.max_episode_steps = 30;
+    return o;
+  }();
   int max_new_tokens = 200;
-  int batch_size = 16;               // step-wise prompts per batched generation
-  std::string closed_loop = "parallel";  // see EvalOptions
-  int workers = 2;
-  bool expert = true;               // also evaluate the expert (the ceiling)
+  bool expert = true;  // also evaluate the expert (the ceiling)
 };
 void read_config(ConfigReader& r, EvalStageConfig& c);
 

@@ -1,5 +1,6 @@
 // The one-command pipeline on a tiny world: every stage runs and leaves its outputs, a restart skips finished
-// stages and reruns only what is missing, a different config is refused, and bad configs name the field.
+// stages and reruns only what is missing, a different config (or a stage config file whose content changed) is
+// refused, and bad configs name the field.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -78,12 +79,13 @@ const Tiny& tiny() {
 
 PipelineConfig load(const std::string& path) { return load_config<PipelineConfig>(path); }
 
-std::string write_config(const std::string& dir, const std::string& out, int max_steps_per_guideline) {
+std::string write_config(const std::string& dir, const std::string& out, int max_steps_per_guideline,
+                         const std::string& sft = tiny().sft) {
   const Tiny& t = tiny();
   const json j = {{"out", out},
                   {"dataset", t.dataset},
                   {"base_model", t.base},
-                  {"sft", t.sft},
+                  {"sft", sft},
                   {"eval",
                    {{"step_seeds", 1}, {"max_steps_per_guideline", max_steps_per_guideline}, {"success_seeds", 1},
                     {"max_episode_steps", 2}, {"max_new_tokens", 24}, {"batch_size", 2}, {"workers", 1}, {"expert", true}}}};
@@ -92,12 +94,23 @@ std::string write_config(const std::string& dir, const std::string& out, int max
   return path;
 }
 
+std::string text_with_more_steps(std::string text) {
+  const std::string from = "\"max_steps\": 2";
+  const size_t at = text.find(from);
+  if (at == std::string::npos) ADD_FAILURE() << "fixture SFT config has no max_steps 2";
+  else text.replace(at, from.size(), "\"max_steps\": 3");
+  return text;
+}
+
 TEST(Pipeline, RunsEveryStageThenARestartRerunsOnlyWhatIsMissing) {
   const std::string dir = temp_dir("run");
   const std::string out = dir + "/run";
   PipelineOptions opt;
   opt.handbook_dir = RUSS_DEFAULT_HANDBOOK;
-  const std::string cfg_path = write_config(dir, out, 2);
+  const std::string sft_cfg = dir + "/sft.json";  // a copy this test edits
+  const std::string sft_text = read_file(tiny().sft);
+  write_file_atomic(sft_cfg, sft_text);
+  const std::string cfg_path = write_config(dir, out, 2, sft_cfg);
   run_pipeline(load(cfg_path), opt);
 
   for (const char* f : {"config.json", "state.json", "report.md", "dataset/train.jsonl", "base/model/model.safetensors",
@@ -124,6 +137,20 @@ TEST(Pipeline, RunsEveryStageThenARestartRerunsOnlyWhatIsMissing) {
   EXPECT_TRUE(file_exists(out + "/eval/sft/eval.json"));
   EXPECT_EQ(fs::last_write_time(out + "/sft/model/model.safetensors"), sft_time);
   EXPECT_EQ(fs::last_write_time(out + "/dataset/train.jsonl"), data_time);
+  const json resolved = json::parse(read_file(out + "/config.json"));
+  EXPECT_EQ(resolved["stage_sha256"]["sft"].get<std::string>().size(), 64u);
+  EXPECT_TRUE(resolved["stage_sha256"].contains("dataset"));
+
+  // The same paths with a stage file's content changed are refused, naming the file; restored, the restart is fine.
+  write_file_atomic(sft_cfg, text_with_more_steps(sft_text));
+  try {
+    run_pipeline(load(cfg_path), opt);
+    FAIL() << "a changed SFT config file was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("sft stage config " + sft_cfg + " changed"), std::string::npos) << e.what();
+  }
+  write_file_atomic(sft_cfg, sft_text);
+  EXPECT_NO_THROW(run_pipeline(load(cfg_path), opt));
 
   // Another config in the same run directory is refused.
   try {

@@ -179,21 +179,23 @@ TEST(Ppo, AtTheFirstStepTheRatioIsOneAndTheKlZero) {
   EXPECT_GT(m["objective/entropy"].get<double>(), 0.0);
 }
 
-// Known failing, so disabled (CI must stay green): across five seeded variants the mean reward on this easy task
-// did not rise reliably. Suspected cause (docs/notes/issue-7.md "PPO and rollout"): PPO trains the log-probs of
-// the unmasked distribution while constrained decoding samples from the grammar-masked one. Re-enable with
-// --gtest_also_run_disabled_tests once grammar-forced tokens are dropped from the loss mask.
+// Still disabled: not reliable across seeds (docs/notes/issue-7.md, Session 3). With the warm start, grammar-masked
+// log-probabilities and lam 1 the reward rises (seed 1: first 3 steps 0.472, last 3 0.646; seed 3: 0.391 -> 0.647),
+// but seed 2 gave 0.466 -> 0.503, so a threshold of +0.25 would fail and one low enough to pass every seed would be
+// close to the noise of 3 x 16 responses (~0.09). Run with --gtest_also_run_disabled_tests.
 TEST(Ppo, DISABLED_MeanRewardRisesOnAnEasyTask) {
-  // Every context's reference is finish{status: success}; a random policy picks one of the catalog's six tools
-  // (constrained decoding), so the mean reward starts near -0.5 and rises as the policy learns to pick finish.
+  // Every context's reference is finish{status: success} (reward 1); the warm policy answers it only a quarter of
+  // the time (finish{failed}: 0.55, voice_guidance: -0.5), so the mean reward starts near 0.45 and must rise.
   PpoConfig c = tiny_config();
+  c.policy_model = russ::testing::warm_policy();
   c.max_steps = 12;
-  c.batch_size = 32;
+  c.batch_size = 16;
   c.generation_batch = 16;
   c.micro_batch = 8;
-  c.max_new_tokens = 160;
-  c.max_think_chars = 0;
-  c.lr = 3e-2;
+  c.max_new_tokens = 80;
+  c.max_think_chars = 40;
+  c.lr = 5e-3;
+  c.lam = 1.0;
   c.num_ppo_epochs = 2;
   c.num_mini_batches = 2;
   c.checkpoint_every = 0;
