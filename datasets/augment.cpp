@@ -3,8 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <cstdio>
+#include <map>
 #include <random>
+#include <set>
+
+#include "datasets/trace.h"
 
 namespace russ {
 
@@ -129,6 +134,95 @@ Guideline augment_values(const Guideline& g, const ToolCatalog& catalog, uint64_
     }
   }
   return out;
+}
+
+namespace {
+
+bool word_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+
+// Replaces whole-word occurrences of each key (longest first, one pass, so a→b, b→a swaps work).
+std::string replace_words(const std::string& s, const std::vector<std::pair<std::string, std::string>>& map) {
+  std::string out;
+  size_t i = 0;
+  while (i < s.size()) {
+    bool hit = false;
+    if (i == 0 || !word_char(s[i - 1])) {
+      for (const auto& [from, to] : map) {
+        if (from.empty() || s.compare(i, from.size(), from) != 0) continue;
+        const size_t e = i + from.size();
+        if (e < s.size() && word_char(s[e])) continue;
+        out += to;
+        i = e;
+        hit = true;
+        break;
+      }
+    }
+    if (!hit) out += s[i++];
+  }
+  return out;
+}
+
+std::string spaced(std::string s) {
+  std::replace(s.begin(), s.end(), '_', ' ');
+  return s;
+}
+
+std::string capitalised(std::string s) {
+  if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
+  return s;
+}
+
+std::vector<std::string> enum_of(const ToolCatalog& catalog, const std::string& tool, const std::string& key) {
+  std::vector<std::string> out;
+  const ToolSpec* spec = catalog.find(tool);
+  if (!spec) return out;
+  const json& props = spec->parameters_json.value("properties", json::object());
+  if (props.contains(key) && props[key].contains("enum"))
+    for (const auto& v : props[key]["enum"]) out.push_back(v.get<std::string>());
+  return out;
+}
+
+}  // namespace
+
+void relabel_names(TraceEpisode& ep, const ToolCatalog& catalog, uint64_t seed, std::vector<NameChange>* changes) {
+  // The names this episode uses, by the enum they come from.
+  std::map<std::string, std::string> kind_of;  // name → "organ" | "landmark"
+  for (const TraceTurn& t : ep.turns) {
+    if (!t.call.arguments.is_object()) continue;
+    for (const char* key : {"organ", "start", "end"}) {
+      if (!t.call.arguments.contains(key) || !t.call.arguments[key].is_string()) continue;
+      if (t.call.name != "plan_trajectory" && !(t.call.name == "refine_trajectory" && std::string(key) == "organ")) continue;
+      kind_of[t.call.arguments[key].get<std::string>()] = std::string(key) == "organ" ? "organ" : "landmark";
+    }
+  }
+  if (kind_of.empty()) return;
+  const std::vector<std::string> organs = enum_of(catalog, "plan_trajectory", "organ");
+  const std::vector<std::string> landmarks = enum_of(catalog, "plan_trajectory", "start");
+  std::mt19937_64 rng(fnv1a(ep.guideline + "#names", seed));
+  std::set<std::string> taken;
+  for (const auto& kv : kind_of) taken.insert(kv.first);
+  std::vector<std::pair<std::string, std::string>> map;  // (from, to) in every written form
+  for (const auto& [name, kind] : kind_of) {
+    std::vector<std::string> pool;
+    for (const auto& c : kind == "organ" ? organs : landmarks)
+      if (!taken.count(c)) pool.push_back(c);
+    if (pool.empty()) continue;
+    const std::string to = pool[static_cast<size_t>(rng() % pool.size())];
+    taken.insert(to);
+    if (changes) changes->push_back({name, to});
+    map.emplace_back(name, to);
+    if (spaced(name) != name) map.emplace_back(spaced(name), spaced(to));
+    map.emplace_back(capitalised(spaced(name)), capitalised(spaced(to)));
+  }
+  std::sort(map.begin(), map.end(), [](const auto& a, const auto& b) { return a.first.size() > b.first.size(); });
+  ep.guideline_text = replace_words(ep.guideline_text, map);
+  ep.query = replace_words(ep.query, map);
+  for (TraceTurn& t : ep.turns) {
+    t.response = replace_words(t.response, map);
+    t.observation = replace_words(t.observation, map);
+    for (auto it = t.call.arguments.begin(); it != t.call.arguments.end(); ++it)
+      if (it.value().is_string()) it.value() = replace_words(it.value().get<std::string>(), map);
+  }
 }
 
 }  // namespace russ

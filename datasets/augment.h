@@ -15,6 +15,7 @@ namespace russ {
 struct AugmentConfig {
   double fraction = 0.0;  // share of episodes (per guideline and seed, deterministic) on a redrawn copy
   double spread = 0.3;    // a value v is redrawn uniformly in [v(1-spread), v(1+spread)], rounded like v
+  bool names = false;     // also relabel the organ and landmark names of those episodes (relabel_names)
 };
 
 struct ValueChange {
@@ -32,5 +33,18 @@ bool augment_episode(const AugmentConfig& cfg, const std::string& guideline_id, 
 // step text and in the call's string arguments (a spoken message that says "10 seconds"). `changes` lists them.
 Guideline augment_values(const Guideline& g, const ToolCatalog& catalog, uint64_t seed, double spread,
                          std::vector<ValueChange>* changes = nullptr);
+
+struct NameChange {
+  std::string from, to;  // catalog enum values, e.g. "kidney" → "stomach"
+};
+
+// Relabels a recorded episode's organ and landmark names (the enum values its plan_trajectory and
+// refine_trajectory calls use) with other names of the same catalog enums, injectively, in every text the
+// model reads or writes: guideline, query, responses, calls, observations — both as the enum value
+// ("right_12th_rib_tip") and in words ("right 12th rib tip"). The examination itself ran with the original
+// names; only its text is relabelled, so the model must copy names from the guideline (the held-out
+// guidelines name organs and landmarks the ten training guidelines never use).
+struct TraceEpisode;
+void relabel_names(TraceEpisode& ep, const ToolCatalog& catalog, uint64_t seed, std::vector<NameChange>* changes = nullptr);
 
 }  // namespace russ

@@ -36,6 +36,7 @@ void read_config(ConfigReader& r, TeacherConfig& c) {
 static void read_config(ConfigReader& r, AugmentConfig& c) {
   r.optional("fraction", c.fraction);
   r.optional("spread", c.spread);
+  r.optional("names", c.names);
   if (c.fraction < 0 || c.fraction > 1) r.error("fraction", "fraction must be in [0, 1]");
   if (c.spread <= 0 || c.spread >= 1) r.error("spread", "spread must be in (0, 1)");
 }
@@ -88,7 +89,7 @@ json to_json(const DatasetConfig& c) {
           {"workers", c.workers},
           {"only_successful", c.only_successful},
           {"allow_heldout", c.allow_heldout},
-          {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}}},
+          {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}, {"names", c.augment.names}}},
           {"synthetic_episodes", c.synthetic_episodes},
           {"synthetic_seed", c.synthetic_seed},
           {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
@@ -287,6 +288,12 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
           if (b != "linear") ++branch_counts[b];
       }
       seen_branches.insert(ep_branches.begin(), ep_branches.end());
+      if (cfg.augment.names && eg != g) {
+        std::vector<NameChange> renamed;
+        relabel_names(ep, hb.catalog, seed, &renamed);
+        ep.names_relabelled = json::array();
+        for (const auto& c : renamed) ep.names_relabelled.push_back({{"from", c.from}, {"to", c.to}});
+      }
       if (teacher) {
         std::vector<json> requests;
         for (size_t k = 0; k < ep.turns.size(); ++k) requests.push_back(teacher_tmpl.openai_messages(ep.prompt_before(k)));
@@ -365,7 +372,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
                   {"per_guideline", per_guideline},
                   {"teacher", cfg.teacher.enabled ? tstats.to_json() : json(nullptr)},
                   {"synthetic_episodes", cfg.synthetic_episodes},
-                  {"augment", {{"fraction", cfg.augment.fraction}, {"spread", cfg.augment.spread}, {"redrawn_guideline_copies", redrawn.size()}}},
+                  {"augment", {{"fraction", cfg.augment.fraction}, {"spread", cfg.augment.spread}, {"names", cfg.augment.names}, {"redrawn_guideline_copies", redrawn.size()}}},
                   {"leakage", leak.to_json()}};
   for (const Guideline* g : guidelines) rep.manifest["guidelines"].push_back(g->id);
 

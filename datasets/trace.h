@@ -37,7 +37,8 @@ struct TraceEpisode {
   nlohmann::json tools = nlohmann::json::array();  // OpenAI tools of the episode's catalog
   std::vector<TraceTurn> turns;
   bool success = false;
-  nlohmann::json values_redrawn = nullptr;  // value augmentation: [{step, key, from, to}] (datasets/augment.h)
+  nlohmann::json values_redrawn = nullptr;    // value augmentation: [{step, key, from, to}] (datasets/augment.h)
+  nlohmann::json names_relabelled = nullptr;  // name augmentation: [{from, to}]
 
   PromptInput prompt_before(size_t turn) const;  // the context the model sees before `turn`
 };

@@ -124,3 +124,31 @@ TEST(Augment, HeldOutGuidelinesAreNeverRedrawnInEvaluationSets) {
   const json manifest = json::parse(read_file(out + "/manifest.json"));
   EXPECT_EQ(manifest["augment"]["redrawn_guideline_copies"].get<size_t>(), 0u);
 }
+
+TEST(Augment, NameRelabellingRenamesOrgansAndLandmarksInEveryTextAndCall) {
+  std::string out;
+  DatasetConfig c = redraw_all("kidney_right_flank", 2, out);
+  c.augment.names = true;
+  build_dataset(handbook(), c, out);
+  std::istringstream in(read_file(out + "/train.jsonl"));
+  std::string line;
+  int n = 0, plans = 0;
+  while (std::getline(in, line)) {
+    const json rec = json::parse(line);
+    const TraceExample ex = parse_record(rec, "line " + std::to_string(++n));
+    ASSERT_TRUE(ex.metadata.contains("names_relabelled"));
+    std::map<std::string, std::string> renamed;
+    for (const auto& ch : ex.metadata["names_relabelled"]) renamed[ch["from"]] = ch["to"];
+    ASSERT_TRUE(renamed.count("kidney"));
+    EXPECT_NE(renamed["kidney"], "kidney");
+    EXPECT_EQ(rec["messages"].dump().find("\"kidney\""), std::string::npos);  // no call keeps the old enum value
+    EXPECT_EQ(ex.prompt.guideline.find(" kidney "), std::string::npos);
+    if (ex.call.name == "plan_trajectory") {
+      ++plans;
+      EXPECT_EQ(ex.call.arguments["organ"], renamed["kidney"]);
+      for (const char* k : {"start", "end", "organ"})  // the guideline text names what the call copies
+        EXPECT_NE(ex.prompt.guideline.find(ex.call.arguments[k].get<std::string>()), std::string::npos) << k;
+    }
+  }
+  EXPECT_GT(plans, 0);
+}
