@@ -33,11 +33,11 @@ steps:
   - id: breath
     optional: true
     text: >-
-      Optionally ask the patient to breathe in gently and hold (breath_hold) for 8 s to steady the vessel. If
+      Optionally ask the patient to breathe in gently and hold (breath_hold) for 25 s to steady the vessel. If
       the breath is not held, ask once more.
     call:
       tool: voice_guidance
-      arguments: {instruction: breath_hold, message: "Breathe in gently and hold it for a few seconds.", duration_s: 8}
+      arguments: {instruction: breath_hold, message: "Breathe in gently and hold it for a few seconds.", duration_s: 25}
     then: {goto: breath, when: breath_held == false, max: 1}
   - id: sweep
     text: Scan along the planned trajectory at 8 mm/s with a light contact force of 5 N so the vein is not compressed.
