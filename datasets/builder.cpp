@@ -288,11 +288,23 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
           if (b != "linear") ++branch_counts[b];
       }
       seen_branches.insert(ep_branches.begin(), ep_branches.end());
-      if (cfg.augment.names && eg != g) {
-        std::vector<NameChange> renamed;
-        relabel_names(ep, hb.catalog, seed, &renamed);
+      if (cfg.augment.names && eg != g && !ep.turns.empty()) {
+        // A relabelling may put a held-out name into words the held-out text also uses ("the common iliac
+        // artery on the right side"): such a draw is refused and redrawn, and after eight tries the episode
+        // keeps its own names, so the leakage check below still passes.
+        const TraceEpisode original = ep;
         ep.names_relabelled = json::array();
-        for (const auto& c : renamed) ep.names_relabelled.push_back({{"from", c.from}, {"to", c.to}});
+        for (uint64_t attempt = 0; attempt < 8; ++attempt) {
+          TraceEpisode trial = original;
+          std::vector<NameChange> renamed;
+          relabel_names(trial, hb.catalog, seed + attempt * 7919u, &renamed);
+          const std::string text = tmpl.render_prompt(trial.prompt_before(trial.turns.size() - 1)) + tmpl.render_target(trial.turns.back().response);
+          if (!check_leakage({{trial.id, text}}, hb.split("heldout")).ok()) continue;
+          ep = std::move(trial);
+          ep.names_relabelled = json::array();
+          for (const auto& c : renamed) ep.names_relabelled.push_back({{"from", c.from}, {"to", c.to}});
+          break;
+        }
       }
       if (teacher) {
         std::vector<json> requests;
