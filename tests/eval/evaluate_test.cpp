@@ -23,6 +23,22 @@ const Handbook& handbook() {
   return hb;
 }
 
+// Two evaluations of the same options scored the same steps and episodes the same way.
+void expect_same_results(const EvalRun& a, const EvalRun& b) {
+  ASSERT_EQ(a.steps.size(), b.steps.size());
+  for (size_t i = 0; i < a.steps.size(); ++i) {
+    EXPECT_EQ(a.steps[i].episode, b.steps[i].episode);
+    EXPECT_EQ(a.steps[i].step, b.steps[i].step);
+    EXPECT_EQ(a.steps[i].correct, b.steps[i].correct);
+  }
+  ASSERT_EQ(a.episodes.size(), b.episodes.size());
+  for (size_t i = 0; i < a.episodes.size(); ++i) {
+    EXPECT_EQ(a.episodes[i].seed, b.episodes[i].seed);
+    EXPECT_EQ(a.episodes[i].success, b.episodes[i].success);
+    EXPECT_EQ(a.episodes[i].steps, b.episodes[i].steps);
+  }
+}
+
 EvalOptions small_options() {
   EvalOptions o;
   o.guidelines = {handbook().split("heldout").at(0)->id};
@@ -131,18 +147,7 @@ TEST(Evaluate, BatchedLockstepEvaluationEqualsOneAtATime) {
   const EvalRun b = evaluate_policy(handbook(), expert, o);
   // Several live episodes were answered by one call, and nothing else changed.
   EXPECT_GT(*std::max_element(batched.sizes.begin(), batched.sizes.end()), 1u);
-  ASSERT_EQ(a.steps.size(), b.steps.size());
-  for (size_t i = 0; i < a.steps.size(); ++i) {
-    EXPECT_EQ(a.steps[i].episode, b.steps[i].episode);
-    EXPECT_EQ(a.steps[i].step, b.steps[i].step);
-    EXPECT_EQ(a.steps[i].correct, b.steps[i].correct);
-  }
-  ASSERT_EQ(a.episodes.size(), b.episodes.size());
-  for (size_t i = 0; i < a.episodes.size(); ++i) {
-    EXPECT_EQ(a.episodes[i].seed, b.episodes[i].seed);
-    EXPECT_EQ(a.episodes[i].success, b.episodes[i].success);
-    EXPECT_EQ(a.episodes[i].steps, b.episodes[i].steps);
-  }
+  expect_same_results(a, b);
 }
 
 // The expert as a forkable policy: every fork counts the histories it answered.
@@ -171,18 +176,7 @@ TEST(Evaluate, ParallelWorkersOnForksEqualOneAtATime) {
   EXPECT_EQ(forks->load(), 4) << "two workers for the step-wise episodes, two for the closed loop";
   rt::ExpertPolicy expert;
   const EvalRun b = evaluate_policy(handbook(), expert, o);
-  ASSERT_EQ(a.steps.size(), b.steps.size());
-  for (size_t i = 0; i < a.steps.size(); ++i) {
-    EXPECT_EQ(a.steps[i].episode, b.steps[i].episode);
-    EXPECT_EQ(a.steps[i].step, b.steps[i].step);
-    EXPECT_EQ(a.steps[i].correct, b.steps[i].correct);
-  }
-  ASSERT_EQ(a.episodes.size(), b.episodes.size());
-  for (size_t i = 0; i < a.episodes.size(); ++i) {
-    EXPECT_EQ(a.episodes[i].seed, b.episodes[i].seed);
-    EXPECT_EQ(a.episodes[i].success, b.episodes[i].success);
-    EXPECT_EQ(a.episodes[i].steps, b.episodes[i].steps);
-  }
+  expect_same_results(a, b);
 }
 
 }  // namespace
