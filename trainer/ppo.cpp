@@ -245,21 +245,7 @@ State restore_checkpoint(const std::string& dir, Policy& p, torch::optim::AdamW&
   st.cursor = j.at("cursor").get<int64_t>();
   st.kl_coef = j.at("kl_coef").get<double>();
   st.eval_score = j.at("eval_score").get<double>();
-  std::vector<torch::Tensor> saved;
-  torch::load(saved, dir + "/trainable.pt");
-  const std::vector<torch::Tensor> params = p.trainable();
-  if (saved.size() != params.size())
-    fail(Location{dir}, "checkpoint holds " + std::to_string(saved.size()) + " trainable tensors, the policy has " +
-                            std::to_string(params.size()), "resume with the config the run was started with");
-  {
-    torch::NoGradGuard no_grad;
-    for (size_t i = 0; i < params.size(); ++i) {
-      if (!saved[i].sizes().equals(params[i].sizes())) fail(Location{dir}, "trainable tensor " + std::to_string(i) + " has another shape");
-      params[i].copy_(saved[i]);
-    }
-  }
-  torch::load(optim, dir + "/optimizer.pt");
-  load_rng_state(dir + "/rng.pt");
+  restore_training_state(dir, p.trainable(), optim, "policy");
   return st;
 }
 

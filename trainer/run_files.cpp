@@ -10,6 +10,7 @@
 #include <ATen/core/Generator.h>
 #include <torch/torch.h>
 
+#include "common/error.h"
 #include "common/files.h"
 #include "common/text.h"
 
@@ -75,6 +76,24 @@ void load_rng_state(const std::string& path) {
   torch::load(rng, path);
   at::Generator gen = at::detail::getDefaultCPUGenerator();
   gen.set_state(rng);
+}
+
+void restore_training_state(const std::string& dir, const std::vector<at::Tensor>& params, torch::optim::Optimizer& optim,
+                            const std::string& holder) {
+  std::vector<torch::Tensor> saved;
+  torch::load(saved, dir + "/trainable.pt");
+  if (saved.size() != params.size())
+    fail(Location{dir}, "checkpoint holds " + std::to_string(saved.size()) + " trainable tensors, the " + holder + " has " +
+                            std::to_string(params.size()), "resume with the config the run was started with");
+  {
+    torch::NoGradGuard no_grad;
+    for (size_t i = 0; i < params.size(); ++i) {
+      if (!saved[i].sizes().equals(params[i].sizes())) fail(Location{dir}, "trainable tensor " + std::to_string(i) + " has another shape");
+      params[i].copy_(saved[i]);
+    }
+  }
+  torch::load(optim, dir + "/optimizer.pt");
+  load_rng_state(dir + "/rng.pt");
 }
 
 }  // namespace russ::trainer

@@ -10,6 +10,9 @@
 
 #include <nlohmann/json.hpp>
 
+namespace at { class Tensor; }
+namespace torch::optim { class Optimizer; }
+
 namespace russ::trainer {
 
 // Appends JSON lines; on resume keeps only the lines up to the resumed step, so the file matches the run.
@@ -33,5 +36,9 @@ std::string begin_checkpoint(const std::string& run_dir, int step);
 void publish_checkpoint(const std::string& run_dir, int step, int keep);
 void save_rng_state(const std::string& path);
 void load_rng_state(const std::string& path);
+// Restores a checkpoint directory's trainable.pt into `params` (count and shapes checked, errors name the
+// directory; `holder` says whose tensors: "model", "policy"), then optimizer.pt and rng.pt.
+void restore_training_state(const std::string& dir, const std::vector<at::Tensor>& params, torch::optim::Optimizer& optim,
+                            const std::string& holder);
 
 }  // namespace russ::trainer

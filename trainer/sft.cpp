@@ -209,20 +209,7 @@ TrainerState restore_checkpoint(const std::string& dir, const std::vector<torch:
   st.pos.cursor = state.at("cursor").get<int64_t>();
   st.last_loss = state.at("last_loss").get<double>();
   st.val_loss = state.at("val_loss").get<double>();
-  std::vector<torch::Tensor> saved;
-  torch::load(saved, dir + "/trainable.pt");
-  if (saved.size() != params.size())
-    fail(Location{dir}, "checkpoint holds " + std::to_string(saved.size()) + " trainable tensors, the model has " +
-                            std::to_string(params.size()), "resume with the config the run was started with");
-  {
-    torch::NoGradGuard no_grad;
-    for (size_t i = 0; i < params.size(); ++i) {
-      if (!saved[i].sizes().equals(params[i].sizes())) fail(Location{dir}, "trainable tensor " + std::to_string(i) + " has another shape");
-      params[i].copy_(saved[i]);
-    }
-  }
-  torch::load(optim, dir + "/optimizer.pt");
-  load_rng_state(dir + "/rng.pt");
+  restore_training_state(dir, params, optim, "model");
   return st;
 }
 
