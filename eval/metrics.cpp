@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <random>
 #include <set>
 
 #include "common/text.h"
@@ -56,6 +57,24 @@ json Rate::to_json() const {
   return {{"value", value()}, {"k", k}, {"n", n}, {"ci95", {c.lo, c.hi}}};
 }
 
+Interval cluster_bootstrap_interval(const std::vector<std::pair<size_t, size_t>>& clusters, size_t resamples, uint64_t seed) {
+  if (clusters.empty() || resamples == 0) return {0, 1};
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<size_t> pick(0, clusters.size() - 1);
+  std::vector<double> stats;
+  stats.reserve(resamples);
+  for (size_t b = 0; b < resamples; ++b) {
+    size_t k = 0, n = 0;
+    for (size_t i = 0; i < clusters.size(); ++i) {
+      const auto& c = clusters[pick(rng)];
+      k += c.first;
+      n += c.second;
+    }
+    stats.push_back(n ? static_cast<double>(k) / static_cast<double>(n) : 0.0);
+  }
+  return {quantile(stats, 0.025), quantile(stats, 0.975)};
+}
+
 EvalSummary summarize(const std::string& split, const std::vector<StepResult>& steps, const std::vector<EpisodeResult>& episodes) {
   EvalSummary s;
   s.split = split;
@@ -74,6 +93,15 @@ EvalSummary summarize(const std::string& split, const std::vector<StepResult>& s
     lat.push_back(st.latency_s);
     reward_sum += st.reward;
   }
+  std::map<std::string, std::pair<size_t, size_t>> by_episode;  // guideline/episode -> (correct, steps)
+  for (const auto& st : steps) {
+    auto& c = by_episode[st.guideline + "/" + st.episode];
+    c.first += st.correct;
+    ++c.second;
+  }
+  std::vector<std::pair<size_t, size_t>> clusters;
+  for (const auto& kv : by_episode) clusters.push_back(kv.second);
+  s.step_accuracy_by_episode_ci = cluster_bootstrap_interval(clusters);
   for (const auto& e : episodes) {
     ++s.success.n;
     s.success.k += e.success;
@@ -104,7 +132,9 @@ json EvalSummary::to_json() const {
           {"intervals", {{"step_accuracy", {step_accuracy.ci().lo, step_accuracy.ci().hi}},
                          {"success_rate", {success.ci().lo, success.ci().hi}},
                          {"validity", {validity.ci().lo, validity.ci().hi}},
-                         {"method", "Wilson score, 95%"}}},
+                         {"method", "Wilson score, 95%"},
+                         {"step_accuracy_by_episode", {step_accuracy_by_episode_ci.lo, step_accuracy_by_episode_ci.hi}},
+                         {"step_accuracy_by_episode_method", "percentile bootstrap over episodes (steps of one episode share its history), 95%, 4000 resamples"}}},
           {"mean_reward", mean_reward},
           {"latency_s", {{"p50", latency_p50_s}, {"p95", latency_p95_s}}},
           {"by_guideline", {{"step_accuracy", rates(step_accuracy_by_guideline)}, {"success_rate", rates(success_by_guideline)}}},
@@ -122,6 +152,12 @@ static std::string pct(const Rate& r) {
 std::string EvalSummary::markdown() const {
   std::string md = "| metric (" + split + ") | value [95% CI] (k/n) |\n|---|---|\n";
   md += "| step-wise accuracy | " + pct(step_accuracy) + " |\n";
+  {
+    char b[96];
+    std::snprintf(b, sizeof b, "| step-wise accuracy, 95%% CI clustered by episode (bootstrap) | [%.3f, %.3f] |\n",
+                  step_accuracy_by_episode_ci.lo, step_accuracy_by_episode_ci.hi);
+    md += b;
+  }
   md += "| overall success rate | " + pct(success) + " |\n";
   md += "| output validity | " + pct(validity) + " |\n";
   char buf[128];

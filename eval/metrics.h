@@ -4,8 +4,10 @@
 // and INVALID; latency p50/p95. Torch-free: any policy's results can be scored here.
 #pragma once
 
+#include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -22,6 +24,12 @@ struct Interval {
 Interval wilson_interval(size_t k, size_t n, double z = 1.959963984540054);
 
 // Scoring of one response against the reference call of its step.
+// Percentile bootstrap interval (95%) of sum(k) / sum(n) over clusters resampled with replacement — for
+// step-wise accuracy the clusters are episodes, whose steps share a history and are not independent
+// (research/eval_anchors.md §4.1). Deterministic for a seed; `resamples` draws; no clusters gives [0, 1].
+Interval cluster_bootstrap_interval(const std::vector<std::pair<size_t, size_t>>& clusters_k_n, size_t resamples = 4000,
+                                    uint64_t seed = 20261213);
+
 struct StepResult {
   std::string guideline;
   std::string episode;
@@ -55,6 +63,7 @@ struct Rate {
 struct EvalSummary {
   std::string split;
   Rate step_accuracy, validity, success;
+  Interval step_accuracy_by_episode_ci{0, 1};  // cluster_bootstrap_interval over the step-wise episodes
   std::map<std::string, Rate> step_accuracy_by_guideline, success_by_guideline, step_accuracy_by_tool;
   // confusion[reference][predicted] counts; predicted includes NO_CALL and INVALID
   std::map<std::string, std::map<std::string, size_t>> confusion;

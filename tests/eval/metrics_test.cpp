@@ -102,3 +102,22 @@ TEST(Plots, WritesPngFilesForChartsConfusionAndMetricsJsonl) {
     EXPECT_EQ(e.where().line, 2);
   }
 }
+
+TEST(Metrics, EpisodeClusteredIntervalIsWiderWhenStepsOfAnEpisodeAgree) {
+  // 20 episodes of 10 steps, 100 of 200 correct either way: spread evenly (5 per episode) the clustered interval
+  // is narrow; all-or-nothing episodes (10 right, 10 wrong) carry the information of 20 items, not 200.
+  std::vector<std::pair<size_t, size_t>> even(20, {5, 10}), lumped;
+  for (int i = 0; i < 20; ++i) lumped.push_back({i % 2 ? 10u : 0u, 10u});
+  const Interval a = cluster_bootstrap_interval(even), b = cluster_bootstrap_interval(lumped);
+  EXPECT_NEAR(a.lo, 0.5, 1e-12);
+  EXPECT_NEAR(a.hi, 0.5, 1e-12);
+  EXPECT_LT(b.lo, 0.35);
+  EXPECT_GT(b.hi, 0.65);
+  EXPECT_GT(b.lo, 0.15);  // about the Wilson interval of 10/20: [0.30, 0.70]
+  const Interval again = cluster_bootstrap_interval(lumped);
+  EXPECT_EQ(b.lo, again.lo);
+  EXPECT_EQ(b.hi, again.hi);
+  const Interval none = cluster_bootstrap_interval({});
+  EXPECT_EQ(none.lo, 0.0);
+  EXPECT_EQ(none.hi, 1.0);
+}
