@@ -1,4 +1,4 @@
-// Random-walk confidence map (Karamalis 2012) with Eigen sparse LDLᵀ; see confidence_map.h.
+// Random-walk confidence map (Karamalis 2012) with a grid multifrontal Cholesky; see confidence_map.h.
 #include "runtime/confidence_map.h"
 
 #include <algorithm>
@@ -6,9 +6,9 @@
 #include <memory>
 
 #include <Eigen/Sparse>
-#include <Eigen/SparseCholesky>
 
 #include "common/error.h"
+#include "runtime/grid_cholesky.h"
 
 namespace russ::rt {
 
@@ -26,7 +26,7 @@ struct GridSystem {
   std::vector<int> edge_slot;  // index into the value array of the edge's off-diagonal entry, -1 if none
   std::vector<int> diag_slot;  // per unknown
   SpMat L;
-  std::unique_ptr<Eigen::SimplicialLDLT<SpMat>> ldlt;
+  std::unique_ptr<GridCholesky> chol;
 };
 
 int unknown_of(int node, int S) {
@@ -153,14 +153,10 @@ ConfidenceMap confidence_map(const std::vector<float>& image, int N, int S, cons
       if (sink[size_t(i) * S + k]) diag[i * rows + k - 1] = 1.0, b[i * rows + k - 1] = 0.0;
   for (int u = 0; u < n; ++u) val[g.diag_slot[u]] = diag[u];
 
-  if (!g.ldlt) {
-    g.ldlt = std::make_unique<Eigen::SimplicialLDLT<SpMat>>();
-    g.ldlt->analyzePattern(g.L);
-  }
-  g.ldlt->factorize(g.L);
-  if (g.ldlt->info() != Eigen::Success)
+  if (!g.chol) g.chol = std::make_unique<GridCholesky>(N, rows, prm.neighbours, g.L);
+  if (!g.chol->factorize(g.L))
     fail("confidence_map: the random-walk Laplacian could not be factorised", "check the image for NaN values");
-  const Eigen::VectorXd x = g.ldlt->solve(b);
+  const Eigen::VectorXd x = g.chol->solve(b);
 
   ConfidenceMap m;
   m.lines = N, m.samples = S;

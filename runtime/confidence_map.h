@@ -3,7 +3,7 @@
 // Graph, weights and defaults follow the reference code as documented in shared/research/us_sim_anchors.md
 // §1.2–1.4: intensities normalised and depth-weighted c = I·(1 − e^{−α d}), s = |c_i − c_j| normalised,
 // +γ on the non-vertical edges, renormalised, w = e^{−β s} + 1e−5; Dirichlet problem L_U x_U = −B^T x_M
-// solved exactly with Eigen's SimplicialLDLT (pattern and symbolic analysis cached per grid size). Also the contact metrics the adjust_contact tool reports.
+// solved exactly by a nested-dissection multifrontal Cholesky on the grid (grid_cholesky.h; tree and assembly maps cached per grid size). Also the contact metrics the adjust_contact tool reports.
 #pragma once
 
 #include <cstddef>
