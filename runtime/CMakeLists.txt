@@ -5,7 +5,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 add_library(russ_runtime
   confidence_map.cpp
+  grid_cholesky.cpp
   planner.cpp
+  organ_prior.cpp
   segmentation.cpp
   safety.cpp
   sim_backend.cpp

@@ -220,6 +220,31 @@ Plan project_nodes(const PointCloud& cloud, const BodyFrame& body, const std::ve
     plan.message = "the body surface along the path was not seen by the camera";
     return plan;
   }
+  // Keep consecutive waypoints within 10 mm (the projection can step outward where the cloud has a ridge, and
+  // the safety supervisor refuses steps over 12 mm): insert interpolated nodes and surface points.
+  {
+    std::vector<SurfaceHit> dense;
+    std::vector<PathNode> dense_nodes;
+    for (size_t i = 0; i < hits.size(); ++i) {
+      if (i > 0) {
+        const double d = (hits[i].point - hits[i - 1].point).norm();
+        const int extra = int(std::ceil(d / 0.010)) - 1;
+        for (int k = 1; k <= extra; ++k) {
+          const double t = double(k) / (extra + 1);
+          SurfaceHit h;
+          h.point = (1 - t) * hits[i - 1].point + t * hits[i].point;
+          h.normal = ((1 - t) * hits[i - 1].normal + t * hits[i].normal).normalized();
+          dense.push_back(h);
+          dense_nodes.push_back({(1 - t) * plan.nodes[i - 1].y + t * plan.nodes[i].y,
+                                 plan.nodes[i - 1].phi + t * wrap(plan.nodes[i].phi - plan.nodes[i - 1].phi)});
+        }
+      }
+      dense.push_back(hits[i]);
+      dense_nodes.push_back(plan.nodes[i]);
+    }
+    hits = std::move(dense);
+    plan.nodes = std::move(dense_nodes);
+  }
   for (size_t i = 0; i < hits.size(); ++i) {
     // One travel direction for the whole path, so an oblique plane keeps its sense from waypoint to waypoint.
     const Vec3 travel = (hits.back().point - hits.front().point).normalized();
@@ -277,14 +302,22 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
   PathNode s, e;
   if (!locate(req.start, s) || !locate(req.end, e)) return plan;
   // Organ-specific lateral offset, converted to an angle on the cross-section.
-  const double off = organ_lateral_offset_mm(req.organ) * 1e-3;
+  double off = organ_lateral_offset_mm(req.organ) * 1e-3;
   if (off != 0) {
-    for (PathNode* n : {&s, &e}) {
-      const double rho = std::hypot(body.a * std::sin(n->phi), body.b * std::cos(n->phi));
+    // Where the offset would put an end on skin the camera did not see (against the bed), use less of it.
+    auto seen = [&](const PathNode& n) {
+      const auto h = project_radial(cloud, body, n.y, n.phi);
+      return h && h->normal.z() > -0.05;
+    };
+    auto shifted = [&](PathNode n, double o) {
+      const double rho = std::hypot(body.a * std::sin(n.phi), body.b * std::cos(n.phi));
       // d(phi) for a lateral displacement on the anterior/posterior surface: x = a sin(phi).
-      const double dx = std::abs(std::cos(n->phi)) > 0.3 ? off / (body.a * std::cos(n->phi)) : off / rho;
-      n->phi += dx;
-    }
+      n.phi += std::abs(std::cos(n.phi)) > 0.3 ? o / (body.a * std::cos(n.phi)) : o / rho;
+      return n;
+    };
+    while (std::abs(off) > 1e-3 && !(seen(shifted(s, off)) && seen(shifted(e, off)))) off *= 0.5;
+    if (std::abs(off) <= 1e-3) off = 0;
+    s = shifted(s, off), e = shifted(e, off);
     plan.notes.push_back("path offset " + std::to_string(int(std::abs(off) * 1e3)) + " mm to the patient's " +
                          (off < 0 ? "right" : "left") + " of the landmark line for the " + req.organ);
   }
@@ -299,29 +332,36 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
     nodes.push_back({s.y + t * (e.y - s.y), s.phi + t * dphi});
   }
   Plan p = project_nodes(cloud, body, nodes, req.orientation);
-  // A landmark that had to be moved: angle the probe 18° back toward where it lies.
-  for (int end = 0; end < 2 && p.ok; ++end) {
-    const double orig = aim[end];
-    if (std::isnan(orig)) continue;
-    const PathNode& moved = end == 0 ? s : e;
-    for (Waypoint& w : p.trajectory.waypoints) {
-      const Vec3 toward = body.to_base(Vec3(body.a * std::sin(orig), body.to_body(w.surface_point).y(), -body.b * std::cos(orig))) -
-                          body.to_base(Vec3(body.a * std::sin(moved.phi), body.to_body(w.surface_point).y(), -body.b * std::cos(moved.phi)));
-      Vec3 t = toward - w.normal * w.normal.dot(toward);
-      if (t.norm() < 1e-6) continue;
-      t.normalize();
-      const double tau = 18.0 * kPi / 180;
-      const Vec3 z = (-w.normal * std::cos(tau) + t * std::sin(tau)).normalized();
-      Vec3 x = w.pose.R.col(0) - z * z.dot(w.pose.R.col(0));
-      x.normalize();
-      w.pose.R.col(0) = x;
-      w.pose.R.col(2) = z;
-      w.pose.R.col(1) = z.cross(x);
+  // A landmark that had to be moved: angle the probe 18° back toward where it lies (the first such end).
+  for (int end = 0; end < 2; ++end)
+    if (!std::isnan(aim[end])) {
+      p.aim.landmark_phi = aim[end];
+      p.aim.used_phi = (end == 0 ? s : e).phi;
+      break;
     }
-    break;
-  }
+  if (p.ok) aim_probe(p, body, p.aim);
   p.notes = plan.notes;
   return p;
+}
+
+void aim_probe(Plan& p, const BodyFrame& body, const ProbeAim& aim) {
+  if (!aim.active()) return;
+  const double orig = aim.landmark_phi, used = aim.used_phi;
+  for (Waypoint& w : p.trajectory.waypoints) {
+    const Vec3 toward = body.to_base(Vec3(body.a * std::sin(orig), body.to_body(w.surface_point).y(), -body.b * std::cos(orig))) -
+                        body.to_base(Vec3(body.a * std::sin(used), body.to_body(w.surface_point).y(), -body.b * std::cos(used)));
+    Vec3 t = toward - w.normal * w.normal.dot(toward);
+    if (t.norm() < 1e-6) continue;
+    t.normalize();
+    const double tau = 18.0 * kPi / 180;
+    const Vec3 z = (-w.normal * std::cos(tau) + t * std::sin(tau)).normalized();
+    Vec3 x = w.pose.R.col(0) - z * z.dot(w.pose.R.col(0));
+    x.normalize();
+    w.pose.R.col(0) = x;
+    w.pose.R.col(2) = z;
+    w.pose.R.col(1) = z.cross(x);
+  }
+  p.aim = aim;
 }
 
 }  // namespace russ::rt

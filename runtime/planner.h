@@ -5,6 +5,7 @@
 // along the body's radial line, estimate PCA normals (3 cm neighbourhood) and orient the probe.
 #pragma once
 
+#include <cmath>
 #include <map>
 #include <optional>
 #include <string>
@@ -14,10 +15,29 @@
 
 namespace russ::rt {
 
+// One organ shape of one atlas patient: an ellipsoid in that patient's body coordinates (x left, y cranial from
+// the torso's caudal end, z anterior; metres, end-expiration) and how far it follows the diaphragm.
+struct AtlasShape {
+  Vec3 center = Vec3::Zero();
+  Mat3 axes = Mat3::Identity();  // orthonormal columns
+  Vec3 radii = Vec3::Ones();
+  double resp_gain = 0;
+};
+// One patient of the population the atlas was built from: torso size (cross-section semi-axes, length),
+// diaphragm excursions, and the shapes of every organ (keyed by organ name, sided where the catalog has a side:
+// "kidney_left", "common_iliac_artery_right", "gallbladder", ...).
+struct AtlasPatient {
+  double a = 0, b = 0, length = 0;
+  double resp_free_m = 0, resp_deep_m = 0;
+  std::map<std::string, std::vector<AtlasShape>> organs;
+};
+
 // Population atlas: landmark → (v, phi): v = fraction of the torso length from its caudal end, phi = angle
-// around the torso cross-section (0 posterior midline, +pi/2 patient's left, pi anterior, -pi/2 right).
+// around the torso cross-section (0 posterior midline, +pi/2 patient's left, pi anterior, -pi/2 right); and
+// the population's organ shapes (organ_prior.h) — anatomy of people in general, never of the patient scanned.
 struct Atlas {
   std::map<std::string, std::pair<double, double>> landmarks;
+  std::vector<AtlasPatient> patients;
 };
 
 // Body model registered to the cloud. Axes (columns): x = patient's left, y = cranial, z = anterior.
@@ -58,8 +78,17 @@ struct PathNode {
   double y = 0, phi = 0;  // body coordinates of the path node (the plan is re-projected from these)
 };
 
+// A landmark that lies against the bed is moved to the nearest reachable point and the probe angled 18° back
+// toward where it lies: the body angles (phi) of the landmark and of the point used; NaN when nothing was moved.
+struct ProbeAim {
+  double landmark_phi = std::nan("");
+  double used_phi = std::nan("");
+  bool active() const { return !std::isnan(landmark_phi); }
+};
+
 struct Plan {
   bool ok = false;
+  ProbeAim aim;
   std::string message;               // why not, or notes (landmark moved to a reachable point)
   std::vector<PathNode> nodes;
   Trajectory trajectory;
@@ -72,6 +101,8 @@ Plan plan_path(const PointCloud& cloud, const BodyFrame& body, const Atlas& atla
 // Re-projects a path given by its nodes (after a refinement shift) and orients it again.
 Plan project_nodes(const PointCloud& cloud, const BodyFrame& body, const std::vector<PathNode>& nodes,
                    const std::string& orientation);
+// Tilts every waypoint's probe 18° toward the aimed landmark (no-op when aim is inactive).
+void aim_probe(Plan& plan, const BodyFrame& body, const ProbeAim& aim);
 // Probe pose at a surface point with outward normal n for an imaging plane orientation.
 Pose probe_pose(const BodyFrame& body, const Vec3& point, const Vec3& normal, const std::string& orientation,
                 const Vec3& travel);

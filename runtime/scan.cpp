@@ -52,8 +52,11 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
                  {"wall_ms", out.episode.wall_ms}};
   if (diagnose) {
     json diag = json::array();
-    for (const UltrasoundFrame& f : tools.state().last_sweep) {
-      const Detection d = segment_organ(f, g.organ);
+    const std::vector<Detection> seen = tools.detect_in_sweep(g.organ);
+    const std::vector<std::vector<Detection>> cands = tools.sweep_candidates(g.organ);
+    for (size_t fi = 0; fi < tools.state().last_sweep.size(); ++fi) {
+      const UltrasoundFrame& f = tools.state().last_sweep[fi];
+      const Detection& d = seen[fi];
       const sim::OrganSection& t = sim.truth(f.id);
       const std::vector<uint8_t>* lab = sim.labels(f.id);
       std::string under = "-";
@@ -72,9 +75,14 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
         if (std::abs(el) < std::abs(best_el))
           best_el = el, best_lat = c.dot(f.probe_pose.R.col(0)), best_dep = c.dot(f.probe_pose.R.col(2));
       }
-      diag.push_back({{"frame", f.id}, {"target_elevation_mm", int(std::lround(best_el * 1e3))},
+      json all = json::array();  // every candidate: area, atlas distance, ground-truth label under it
+      for (const Detection& c : cands[fi])
+        if (c.found && lab && c.line >= 0 && c.sample >= 0)
+          all.push_back({{"area_mm2", int(c.area_mm2)}, {"prior_mm", int(c.prior_mm)},
+                         {"label", sim::organ_name(sim::Organ((*lab)[size_t(c.line) * f.samples + c.sample]))}});
+      diag.push_back({{"frame", f.id}, {"candidates", all}, {"target_elevation_mm", int(std::lround(best_el * 1e3))},
                       {"target_lateral_mm", int(std::lround(best_lat * 1e3))}, {"target_depth_mm", int(std::lround(best_dep * 1e3))}, {"found", d.found}, {"area_mm2", int(d.area_mm2)}, {"lateral_mm", int(d.lateral_mm)},
-                      {"depth_mm", int(d.depth_mm)}, {"label_under_centroid", under}, {"true_visible_mm2", int(t.visible_mm2)},
+                      {"depth_mm", int(d.depth_mm)}, {"prior_mm", int(d.prior_mm)}, {"label_under_centroid", under}, {"true_visible_mm2", int(t.visible_mm2)},
                       {"true_section_mm2", int(t.area_mm2)}, {"true_lateral_mm", int(t.lateral_mm)}, {"true_depth_mm", int(t.depth_mm)}});
     }
     out.summary["diagnosis"] = diag;

@@ -2,6 +2,8 @@
 #include "runtime/segmentation.h"
 
 #include <cmath>
+#include <map>
+#include <set>
 
 #include <opencv2/imgproc.hpp>
 
@@ -37,7 +39,7 @@ OrganAppearance organ_appearance(const std::string& o) {
   return a;
 }
 
-Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
+std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::string& organ) {
   const OrganAppearance ap = organ_appearance(organ);
   const int N = f.lines, S = f.samples;
   cv::Mat img(S, N, CV_32F);
@@ -181,9 +183,7 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
       }
   }
   constexpr double kMaxVesselSection = 600;  // mm²: the IVC (2.4 × 1.6 cm) or the aorta cut obliquely
-  Detection best;
-  best.shadowed_fraction = double(shadowed) / N;
-  double best_score = -1e300;
+  std::vector<Detection> out;
   for (int l = 1; l < n; ++l) {
     if (near_area[l] > 1e-9 && acc[l].area <= kMaxVesselSection) continue;  // a great vessel
     if (thickness[l] > ap.max_thickness_mm) continue;                       // too wide for the vessel
@@ -191,15 +191,59 @@ Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) {
     if (c.area < ap.min_area_mm2 || c.area > ap.max_area_mm2) continue;
     const double dep = c.dep / c.area, lat = c.lat / c.area;
     if (dep < ap.min_depth_mm || dep > ap.max_depth_mm) continue;
-    const double score = c.area - 4.0 * c.area * std::abs(lat) / 100.0;  // prefer large, then central
-    if (score > best_score) {
-      best_score = score;
-      best.found = true;
-      best.area_mm2 = c.area;
-      best.lateral_mm = lat;
-      best.depth_mm = dep;
-      best.position = c.pos / c.area;
-      best.line = int(std::lround(c.li / c.area)), best.sample = int(std::lround(c.ki / c.area));
+    Detection d;
+    d.found = true;
+    d.score = c.area - 4.0 * c.area * std::abs(lat) / 100.0;  // prefer large, then central
+    d.area_mm2 = c.area;
+    d.lateral_mm = lat;
+    d.depth_mm = dep;
+    d.shadowed_fraction = double(shadowed) / N;
+    d.position = c.pos / c.area;
+    d.line = int(std::lround(c.li / c.area)), d.sample = int(std::lround(c.ki / c.area));
+    out.push_back(d);
+  }
+  std::stable_sort(out.begin(), out.end(), [](const Detection& x, const Detection& y) { return x.score > y.score; });
+  if (out.empty()) {  // still report the frame's shadowing
+    Detection none;
+    none.shadowed_fraction = double(shadowed) / N;
+    out.push_back(none);
+  }
+  return out;
+}
+
+Detection segment_organ(const UltrasoundFrame& f, const std::string& organ) { return segment_candidates(f, organ).front(); }
+
+std::vector<Detection> track_detections(const std::vector<std::vector<Detection>>& frames, const TrackParams& p) {
+  // Union–find over the candidates: two candidates in frames at most max_gap + 1 apart are linked when their
+  // 3-D centroids are within link_m of each other; a track's length is the number of distinct frames it spans.
+  std::vector<std::pair<int, int>> id;  // (frame, candidate)
+  std::vector<std::vector<int>> index(frames.size());
+  for (size_t j = 0; j < frames.size(); ++j)
+    for (size_t c = 0; c < frames[j].size(); ++c)
+      if (frames[j][c].found) index[j].push_back(int(id.size())), id.push_back({int(j), int(c)});
+  std::vector<int> parent(id.size());
+  for (size_t i = 0; i < parent.size(); ++i) parent[i] = int(i);
+  auto root = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (size_t j = 0; j < frames.size(); ++j)
+    for (size_t k = j + 1; k < frames.size() && k <= j + 1 + size_t(p.max_gap); ++k)
+      for (int a : index[j])
+        for (int b : index[k]) {
+          const Detection& da = frames[j][size_t(id[a].second)];
+          const Detection& db = frames[k][size_t(id[b].second)];
+          if ((da.position - db.position).norm() <= p.link_m) parent[root(a)] = root(b);
+        }
+  std::map<int, std::set<int>> span;
+  for (size_t i = 0; i < id.size(); ++i) span[root(int(i))].insert(id[i].first);
+  std::vector<Detection> best(frames.size());
+  for (size_t j = 0; j < frames.size(); ++j) {
+    if (!frames[j].empty()) best[j].shadowed_fraction = frames[j].front().shadowed_fraction;
+    for (int a : index[j]) {  // candidates are sorted best first
+      if (int(span[root(a)].size()) < p.min_frames) continue;
+      best[j] = frames[j][size_t(id[a].second)];
+      break;
     }
   }
   return best;

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "runtime/interfaces.h"
 
@@ -33,8 +34,25 @@ struct Detection {
   double shadowed_fraction = 0;     // scanlines ending in an acoustic shadow or without signal
   Vec3 position = Vec3::Zero();     // centroid in the base frame
   int line = -1, sample = -1;       // centroid on the pre-scan grid (diagnostics)
+  double score = 0;                 // ranking among a frame's candidates: large, then central
+  double prior_mm = -1;             // distance to where the population atlas puts the organ (-1: not checked)
 };
 
+// Every component of the frame that fits the organ's appearance, best score first; one not-found detection
+// (carrying the shadowed fraction) when none fits.
+std::vector<Detection> segment_candidates(const UltrasoundFrame& frame, const std::string& organ);
+// The best candidate of the frame (or a not-found detection).
 Detection segment_organ(const UltrasoundFrame& frame, const std::string& organ);
+
+// A real organ or vessel is a track through a sweep: it appears again at nearly the same place in the
+// neighbouring frames (frames a few millimetres apart). Speckle blobs and partial-volume artefacts do not.
+struct TrackParams {
+  double link_m = 0.012;  // largest centroid jump between frames of one track
+  int max_gap = 1;        // frames a track may skip
+  int min_frames = 2;     // frames a track must span to count
+};
+// Per frame of a sweep, the best candidate that belongs to a track spanning at least min_frames frames (a
+// not-found detection where none does). `frames[j]`: frame j's candidates, best first (segment_candidates).
+std::vector<Detection> track_detections(const std::vector<std::vector<Detection>>& frames, const TrackParams& p = {});
 
 }  // namespace russ::rt

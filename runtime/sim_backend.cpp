@@ -114,6 +114,25 @@ const Atlas& population_atlas() {
       }
     }
     for (const auto& [code, s] : acc) a.landmarks[code] = {s[0] / n, std::atan2(s[1], s[2])};
+    // The same population's organs (catalog organs only, gas pockets of the obscured case excluded), y from the
+    // torso's caudal end like the registered body frame.
+    for (int i = 0; i < n; ++i) {
+      const sim::Patient P = sim::Patient::generate(900000000ULL + i);
+      const sim::Torso& T = P.torso();
+      AtlasPatient ap;
+      ap.a = T.a, ap.b = T.b, ap.length = T.y1 - T.y0;
+      ap.resp_free_m = P.traits().resp_free_m, ap.resp_deep_m = P.traits().resp_deep_m;
+      for (const sim::Shape& sh : P.shapes()) {
+        if (sh.organ == sim::Organ::None || sh.tissue == sim::Tissue::Gas || sh.obscuring) continue;
+        AtlasShape s;
+        s.center = sh.e.center - Vec3(0, T.y0, 0);
+        s.axes = sh.e.axes;
+        s.radii = sh.e.radii;
+        s.resp_gain = sh.resp_gain;
+        ap.organs[sim::organ_name(sh.organ)].push_back(s);
+      }
+      a.patients.push_back(std::move(ap));
+    }
     return a;
   }();
   return atlas;

@@ -7,6 +7,7 @@
 
 #include "common/error.h"
 #include "runtime/confidence_map.h"
+#include "runtime/organ_prior.h"
 #include "runtime/segmentation.h"
 
 namespace russ::rt {
@@ -115,19 +116,8 @@ ToolResult ToolBox::execute_robot(const json& a) {
     const auto pose = named_pose(name);
     if (!pose) return failed("execute_robot", "The approach pose needs a planned trajectory; call plan_trajectory first.");
     std::vector<Pose> stops = {*pose};
-    if (purpose == "rgbd_capture") {
-      // Overview plus two views from either flank, 0.65 m from the bed's long axis, looking at it.
-      for (double ang : {0.7, -0.7}) {
-        Pose v;
-        const Vec3 axis(0.08, 0.0, 0.12);
-        v.p = axis + 0.65 * Vec3(0, std::sin(ang), std::cos(ang));
-        const Vec3 z = (axis - v.p).normalized(), xw(1, 0, 0);
-        v.R.col(2) = z;
-        v.R.col(1) = -xw;  // image "down" toward the feet
-        v.R.col(0) = v.R.col(1).cross(z);
-        stops.push_back(v);
-      }
-    }
+    if (purpose == "rgbd_capture")  // overview plus two views from either flank
+      for (const Pose& v : side_views()) stops.push_back(v);
     state_.views.clear();
     int captured = 0;
     for (const Pose& s : stops) {
@@ -177,7 +167,17 @@ ToolResult ToolBox::execute_robot(const json& a) {
   const bool held = held_before && st.breath_held;
   state_.last_sweep = std::move(frames);
   state_.last_force_n = force;
+  state_.last_sweep_breath = held ? BreathState::Held : held_before ? BreathState::Mixed : BreathState::Free;
   ++state_.sweeps;
+  // The patient moved: the surface the plan was projected on is stale. Look again (the three RGB-D views),
+  // register the body anew and carry the path over in body coordinates, so the next sweep follows the patient.
+  std::string replanned;
+  if (st.moved && state_.body && !state_.nodes.empty() && state_.request) {
+    const std::string why = recapture_and_reproject(speed);
+    replanned = why.empty() ? "; re-captured the RGB-D views and carried the path over to the patient's new position"
+                            : "; " + why;
+    r.details["replanned_after_movement"] = why.empty();
+  }
   r.observes["frames"] = int(state_.last_sweep.size());
   r.observes["patient_moved"] = st.moved;
   r.observes["breath_held"] = held;
@@ -189,8 +189,88 @@ ToolResult ToolBox::execute_robot(const json& a) {
                   num(traj.length_m() * 100) + " cm trajectory at " + num(speed, 0) + " mm/s with " + num(force) + " N" +
                   (state_.force_offset_n > 0 ? " (" + num(requested) + " N requested + " + num(state_.force_offset_n) + " N contact correction)" : "") +
                   (held_before ? (held ? "; the breath was held throughout" : "; the patient resumed breathing during the sweep") : "") +
-                  (st.moved ? "; the patient moved during the sweep." : "; the patient stayed still.");
+                  (st.moved ? "; the patient moved during the sweep" + replanned + "." : "; the patient stayed still.");
   return r;
+}
+
+std::string ToolBox::recapture_and_reproject(double speed) {
+  std::vector<Pose> stops = {*named_pose("rgbd_overview")};
+  for (const Pose& v : side_views()) stops.push_back(v);
+  std::vector<PointCloud> views;
+  for (const Pose& s : stops) {
+    const MotionResult m = arm_.move_to(s, speed);
+    if (!m.ok) return "could not re-capture the views (" + m.message + "); the plan was kept";
+    views.push_back(dev_.camera->capture());
+  }
+  PointCloud cloud = fuse_views(views);
+  BodyFrame body;
+  try {
+    body = register_body(cloud, state_.patient_position);
+  } catch (const Error& e) {
+    return std::string("could not register the body in the new views; the plan was kept");
+  }
+  // Nodes are body coordinates of the old registration: the same (y, phi) on the new registration is the same
+  // place on the patient.
+  Plan plan = project_nodes(cloud, body, state_.nodes, state_.request->orientation);
+  if (!plan.ok) return "the path could not be projected on the new views; the plan was kept";
+  aim_probe(plan, body, state_.aim);
+  state_.views = std::move(views);
+  state_.views_position = state_.patient_position;
+  state_.cloud = std::move(cloud);
+  state_.body = body;
+  state_.nodes = plan.nodes;
+  state_.trajectory = plan.trajectory;
+  return "";
+}
+
+std::vector<Pose> ToolBox::side_views() const {
+  // Two views from either flank, 0.65 m from the bed's long axis, looking at it.
+  std::vector<Pose> v;
+  for (double ang : {0.7, -0.7}) {
+    Pose q;
+    const Vec3 axis(0.08, 0.0, 0.12);
+    q.p = axis + 0.65 * Vec3(0, std::sin(ang), std::cos(ang));
+    const Vec3 z = (axis - q.p).normalized(), xw(1, 0, 0);
+    q.R.col(2) = z;
+    q.R.col(1) = -xw;  // image "down" toward the feet
+    q.R.col(0) = q.R.col(1).cross(z);
+    v.push_back(q);
+  }
+  return v;
+}
+
+std::vector<std::vector<Detection>> ToolBox::sweep_candidates(const std::string& organ) const {
+  const std::string key = atlas_organ_key(atlas_, organ, state_.request ? state_.request->side : "");
+  std::vector<std::vector<Detection>> cands;
+  for (const UltrasoundFrame& f : state_.last_sweep) {
+    std::vector<Detection> c = segment_candidates(f, organ);
+    if (state_.body)
+      for (Detection& d : c) {
+        if (!d.found) continue;
+        const auto prior = atlas_organ_distance(atlas_, *state_.body, key, d.position, state_.last_sweep_breath);
+        if (prior) d.prior_mm = *prior * 1e3;
+      }
+    cands.push_back(std::move(c));
+  }
+  return cands;
+}
+
+std::vector<Detection> ToolBox::detect_in_sweep(const std::string& organ) const {
+  // Candidates per frame that fit the organ's appearance, less those where the organ cannot lie (population
+  // atlas, for the breathing state of the sweep), then only candidates that form a track through the sweep.
+  std::vector<std::vector<Detection>> cands = sweep_candidates(organ);
+  for (std::vector<Detection>& c : cands) {
+    std::vector<Detection> kept;
+    for (const Detection& d : c)
+      if (d.found && d.prior_mm <= kPriorGateMm) kept.push_back(d);
+    if (kept.empty()) {
+      Detection none;
+      none.shadowed_fraction = c.front().shadowed_fraction;
+      kept.push_back(none);
+    }
+    c = std::move(kept);
+  }
+  return track_detections(cands);
 }
 
 ToolResult ToolBox::plan_trajectory(const json& a) {
@@ -216,9 +296,11 @@ ToolResult ToolBox::plan_trajectory(const json& a) {
   state_.request = req;
   state_.nodes = plan.nodes;
   state_.trajectory = plan.trajectory;
+  state_.aim = plan.aim;
   state_.tilt_rad = 0;
   state_.refined_shift_mm = 0;
   state_.search_moves = 0;
+  state_.search_shift_mm = 0;
   const double len = plan.trajectory.length_m() * 1e3;
   r.observes = {{"planned", true}, {"waypoints", int(plan.trajectory.waypoints.size())}, {"path_length_mm", std::round(len * 10) / 10}};
   r.details["notes"] = plan.notes;
@@ -302,12 +384,12 @@ ToolResult ToolBox::refine_trajectory(const json& a) {
   r.observes = {{"organ_visible", false}, {"organ_centered", false}, {"offset_mm", 0.0}, {"trajectory_refined", false}, {"shadowing", false}};
   if (state_.last_sweep.empty()) return failed("refine_trajectory", "There is no recorded sweep to segment; scan first.");
   const OrganAppearance ap = organ_appearance(organ);
-  std::vector<Detection> det;
+  const std::string key = atlas_organ_key(atlas_, organ, state_.request ? state_.request->side : "");
+  const std::vector<Detection> det = detect_in_sweep(organ);
   double best_area = 0, shadow = 0;
-  for (const UltrasoundFrame& f : state_.last_sweep) {
-    det.push_back(segment_organ(f, organ));
-    best_area = std::max(best_area, det.back().area_mm2);
-    shadow += det.back().shadowed_fraction / state_.last_sweep.size();
+  for (const Detection& d : det) {
+    best_area = std::max(best_area, d.area_mm2);
+    shadow += d.shadowed_fraction / det.size();
   }
   int found = 0;
   double wsum = 0, lat = 0;
@@ -330,24 +412,50 @@ ToolResult ToolBox::refine_trajectory(const json& a) {
     r.observation = "The " + organ + " was not found in the sweep (" + std::to_string(found) + " of " +
                     std::to_string(det.size()) + " frames)";
     // Search: the organ lies beside the swept planes, so move the path across them (along the probe's
-    // elevation axis) by the allowed shift, first to one side, then to the other — what a sonographer does
-    // when the structure is not in view. Two moves per plan; shadowing is a window problem, not a miss.
-    const double moves[2] = {max_shift, -2 * max_shift};
+    // elevation axis) by at most the allowed shift — what a sonographer does when the structure is not in
+    // view. The first move goes toward where the population atlas expects the organ in this body (for the
+    // breathing state of the sweep), or to one side when the atlas puts it in the swept planes already; the
+    // second goes on toward the atlas position while it is still beside the planes, else to the other side
+    // of the first plan. Two moves per plan; shadowing is a window problem, not a miss.
     if (!shadowing && state_.body && !state_.nodes.empty() && state_.search_moves < 2 && max_shift > 0) {
-      const double m = moves[state_.search_moves];
+      double m = 0;
+      std::string why;
+      const auto expected = atlas_organ_position(atlas_, *state_.body, key, state_.last_sweep_breath);
+      double el = 0;
+      if (expected) {
+        // Signed elevation distance of the expected centre from the nearest waypoint's image plane.
+        double dmin = 1e9;
+        for (const Waypoint& w : state_.trajectory.waypoints) {
+          const double d = (w.surface_point - *expected).norm();
+          if (d < dmin) dmin = d, el = (*expected - w.surface_point).dot(w.pose.R.col(1)) * 1e3;
+        }
+      }
+      constexpr double kOnPlaneMm = 5;
+      if (expected && std::abs(el) >= kOnPlaneMm && (state_.search_moves == 0 || el * state_.search_shift_mm > 0)) {
+        m = std::clamp(el, -max_shift, max_shift);
+        why = "toward where the " + organ + " usually lies (" + num(std::abs(el), 0) + " mm beside the image plane)";
+      } else if (state_.search_moves == 0) {
+        m = max_shift;
+        why = "to search on one side";
+      } else {
+        const double side = state_.search_shift_mm >= 0 ? -1.0 : 1.0;
+        m = side * max_shift - state_.search_shift_mm;  // to max_shift on the other side of the first plan
+        why = "to search on the other side";
+      }
       std::vector<PathNode> moved;
       for (const Waypoint& w : state_.trajectory.waypoints) {
         const Vec3 p = w.surface_point + w.pose.R.col(1) * (m * 1e-3);
         moved.push_back({state_.body->to_body(p).y(), state_.body->phi_of(p)});
       }
-      const Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
+      Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
       if (plan.ok) {
+        aim_probe(plan, *state_.body, state_.aim);
         state_.nodes = plan.nodes;
         state_.trajectory = plan.trajectory;
         ++state_.search_moves;
+        state_.search_shift_mm += m;
         r.observes["trajectory_refined"] = true;
-        r.observation += "; moved the path " + num(std::abs(m)) + " mm across the image plane to search " +
-                         (state_.search_moves == 1 ? "on one side." : "on the other side.");
+        r.observation += "; moved the path " + num(std::abs(m)) + " mm across the image plane " + why + ".";
         return r;
       }
     }
@@ -387,7 +495,8 @@ ToolResult ToolBox::refine_trajectory(const json& a) {
       const Vec3 p = state_.trajectory.waypoints[i].surface_point + xaxis * (shift * 1e-3);
       moved.push_back({state_.body->to_body(p).y(), state_.body->phi_of(p)});
     }
-    const Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
+    Plan plan = project_nodes(state_.cloud, *state_.body, moved, state_.request->orientation);
+    if (plan.ok) aim_probe(plan, *state_.body, state_.aim);
     if (plan.ok && std::abs(shift) >= 0.5) {
       state_.nodes = plan.nodes;
       state_.trajectory = plan.trajectory;

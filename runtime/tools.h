@@ -17,7 +17,9 @@
 #include "reward/catalog.h"
 #include "reward/tool_call.h"
 #include "runtime/interfaces.h"
+#include "runtime/organ_prior.h"
 #include "runtime/planner.h"
+#include "runtime/segmentation.h"
 #include "runtime/safety.h"
 
 namespace russ::rt {
@@ -39,6 +41,9 @@ struct ExamState {
   int sweeps = 0;
   double refined_shift_mm = 0;           // total refinement shift applied
   int search_moves = 0;                  // moves across the image plane after the organ was not found
+  double search_shift_mm = 0;            // their sum (along the probe's elevation axis)
+  BreathState last_sweep_breath = BreathState::Free;  // held throughout / not held / held at the start only
+  ProbeAim aim;                          // the plan's angling toward a landmark against the bed (re-applied on re-projection)
 };
 
 struct ToolResult {
@@ -61,6 +66,11 @@ class ToolBox {
   const ExamState& state() const { return state_; }
   int safety_refusals() const { return arm_.refusals(); }
   const SafetySupervisor& supervisor() const { return sup_; }
+  // What refine_trajectory sees of `organ` in each frame of the last sweep: segmentation candidates, less those
+  // where the population atlas says the organ cannot lie, less those that do not form a track through the sweep.
+  std::vector<Detection> detect_in_sweep(const std::string& organ) const;
+  // Diagnostics: every segmentation candidate per frame of the last sweep with its atlas distance (prior_mm).
+  std::vector<std::vector<Detection>> sweep_candidates(const std::string& organ) const;
 
  private:
   ToolResult execute_robot(const nlohmann::json& a);
@@ -70,6 +80,10 @@ class ToolBox {
   ToolResult refine_trajectory(const nlohmann::json& a);
   ToolResult finish(const nlohmann::json& a);
   std::optional<Pose> named_pose(const std::string& name) const;
+  std::vector<Pose> side_views() const;
+  // After the patient moved: new RGB-D views, a new body registration, the path carried over; "" or why not.
+  std::string recapture_and_reproject(double speed_mm_s);
+  static constexpr double kPriorGateMm = 25;  // farthest a detection may lie from where the atlas puts the organ
   Trajectory corrected_trajectory() const;
 
   const ToolCatalog& catalog_;
