@@ -73,9 +73,11 @@ std::optional<Vec3> atlas_organ_position(const Atlas& atlas, const BodyFrame& bo
       c += v * s.center, gain += v * s.resp_gain, w += v;
     }
     c /= w, gain /= w;
-    const std::vector<double> shifts = resp_shifts(ap, breath);
-    double shift = 0;
-    for (double s : shifts) shift += s / shifts.size();
+    // Expected diaphragm shift: deep inspiration when held, mid-cycle when breathing freely, between the two
+    // when the hold ended during the sweep.
+    const double shift = breath == BreathState::Held  ? ap.resp_deep_m
+                         : breath == BreathState::Free ? 0.5 * ap.resp_free_m
+                                                       : 0.5 * (ap.resp_deep_m + 0.5 * ap.resp_free_m);
     c.y() -= gain * shift;
     // Back into the registered body through the normalised coordinates.
     sum += body.to_base(Vec3(c.x() / ap.a * body.a, c.y() / ap.length * body.length, c.z() / ap.b * body.b));

@@ -262,7 +262,7 @@ std::vector<Detection> ToolBox::detect_in_sweep(const std::string& organ) const 
   for (std::vector<Detection>& c : cands) {
     std::vector<Detection> kept;
     for (const Detection& d : c)
-      if (d.found && d.prior_mm <= kPriorGateMm) kept.push_back(d);
+      if (d.found && d.prior_mm <= prior_gate_mm(d.area_mm2)) kept.push_back(d);
     if (kept.empty()) {
       Detection none;
       none.shadowed_fraction = c.front().shadowed_fraction;

@@ -7,6 +7,8 @@
 // returns an observation instead of throwing. Each result sets exactly the tool's catalog `observes`.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
 #include <string>
@@ -83,7 +85,9 @@ class ToolBox {
   std::vector<Pose> side_views() const;
   // After the patient moved: new RGB-D views, a new body registration, the path carried over; "" or why not.
   std::string recapture_and_reproject(double speed_mm_s);
-  static constexpr double kPriorGateMm = 25;  // farthest a detection may lie from where the atlas puts the organ
+  // Farthest (mm) a detection's centroid may lie from where the atlas puts the organ: 25 mm, more for large
+  // sections (the centroid of a large component that merged with the tissue around the organ drifts outward).
+  static double prior_gate_mm(double area_mm2) { return std::max(25.0, 0.4 * std::sqrt(area_mm2)); }
   Trajectory corrected_trajectory() const;
 
   const ToolCatalog& catalog_;
