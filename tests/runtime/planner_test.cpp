@@ -7,17 +7,16 @@
 #include "guidelines/handbook.h"
 #include "runtime/sim_backend.h"
 #include "runtime/tools.h"
+#include "tests/runtime/tool_fixtures.h"
 
 using namespace russ;
 using namespace russ::rt;
 
+using tooltest::call;
+using tooltest::catalog;
+
 namespace {
-const ToolCatalog& catalog() {
-  static const ToolCatalog c = ToolCatalog::load(std::string(RUSS_DEFAULT_HANDBOOK) + "/tools.json");
-  return c;
-}
-ToolCall call(const std::string& name, nlohmann::json args) { return ToolCall{name, std::move(args)}; }
-const nlohmann::json kCapture = {{"target", "pose"}, {"pose", "rgbd_overview"}, {"purpose", "rgbd_capture"}, {"speed_mm_s", 40}};
+const nlohmann::json& kCapture = tooltest::capture_args();
 }  // namespace
 
 TEST(Planner, WaypointsLieOnTheSkinWithItsNormals) {
