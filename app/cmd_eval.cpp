@@ -54,6 +54,7 @@ void register_eval(CLI::App& app) {
     }
     const Handbook hb = Handbook::load(hb_dir);
     std::unique_ptr<rt::Policy> policy;
+    ModelPolicy* model = nullptr;
     if (expert) {
       policy = std::make_unique<rt::ExpertPolicy>();
     } else {
@@ -61,16 +62,22 @@ void register_eval(CLI::App& app) {
       mo.constrained = !unconstrained;
       mo.max_new_tokens = max_new_tokens;
       mo.adapter_dir = adapter;
-      policy = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
+      auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
+      model = m.get();
+      policy = std::move(m);
       if (metrics.empty()) metrics = model_dir + "/../metrics.jsonl";
     }
     const EvalRun run = evaluate_policy(hb, *policy, opt);
-    const nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
+    nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
                                   {"first_seed", opt.first_seed}, {"max_episode_steps", opt.max_episode_steps},
                                   {"max_new_tokens", max_new_tokens}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
+    if (model) extra["generation"] = model->generation_stats();
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();
+    if (model)
+      std::cerr << "generation: " << extra["generation"].dump() << "; wall s: step-wise " << run.stepwise_s
+                << ", closed loop " << run.closed_loop_s << "\n";
   });
 
   auto* r = app.add_subcommand("report", "Training curves (PNG) of a run directory and the markdown of its eval.json files");

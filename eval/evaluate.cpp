@@ -52,11 +52,10 @@ class Lockstep {
     std::string name_;
   };
 
-  // Runs job(i, proxy) for i in [0, n) on up to `width` threads; returns when all are done.
-  void run(size_t n, int width, const std::function<void(size_t, rt::Policy&)>& job, ProgressBar& bar) {
-    std::atomic<size_t> next{0};
-    std::atomic<long> finished{0};
-    std::mutex bar_m;
+  // Runs job(i, proxy) for the i in [0, n) it takes from `next` (shared by several groups) on up to `width`
+  // threads, calling done() after each; returns when all are done.
+  void run(size_t n, int width, std::atomic<size_t>& next, const std::function<void(size_t, rt::Policy&)>& job,
+           const std::function<void()>& done) {
     const int threads = static_cast<int>(std::min<size_t>(n, static_cast<size_t>(std::max(1, width))));
     {
       std::lock_guard<std::mutex> lk(m_);
@@ -68,8 +67,7 @@ class Lockstep {
         Proxy proxy(*this, policy_.name());
         for (size_t i = next++; i < n; i = next++) {
           job(i, proxy);
-          std::lock_guard<std::mutex> lk(bar_m);
-          bar.update(++finished);
+          done();
         }
         std::lock_guard<std::mutex> lk(m_);
         --alive_;
@@ -159,6 +157,30 @@ void run_on_forks(const ForkablePolicy& forkable, int workers, size_t n,
     if (e) std::rethrow_exception(e);
 }
 
+// Runs body(g, policy) for g in [0, groups) at once: one group on the policy itself, several on forks of it (each
+// with its own caches), so that one group's simulator steps overlap another's generation. The first error is
+// rethrown once every group has ended.
+void run_groups(BatchPolicy& policy, const ForkablePolicy* forkable, int groups,
+                const std::function<void(int, BatchPolicy&)>& body) {
+  if (groups <= 1 || !forkable) return body(0, policy);
+  std::vector<std::exception_ptr> errors(static_cast<size_t>(groups));
+  std::vector<std::thread> pool;
+  for (int g = 0; g < groups; ++g)
+    pool.emplace_back([&, g] {
+      try {
+        std::unique_ptr<rt::Policy> copy = forkable->fork();
+        auto* batched = dynamic_cast<BatchPolicy*>(copy.get());
+        if (!batched) fail("a fork of a batched policy is not batched");
+        body(g, *batched);
+      } catch (...) {
+        errors[static_cast<size_t>(g)] = std::current_exception();
+      }
+    });
+  for (auto& t : pool) t.join();
+  for (auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
 // One closed-loop episode; a scan error (a history the bookkeeping cannot follow) is a failed episode.
 EpisodeResult closed_loop_episode(const Handbook& hb, const Guideline& g, uint64_t seed, rt::Policy& policy,
                                   const rt::EpisodeOptions& eo) {
@@ -192,11 +214,18 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
   BatchPolicy* batched = dynamic_cast<BatchPolicy*>(&policy);
   const ForkablePolicy* forkable = dynamic_cast<const ForkablePolicy*>(&policy);
   const size_t batch = batched ? static_cast<size_t>(std::max(1, opt.batch_size)) : 1;
+  // Lockstep groups: `workers` forks share the batch_size live episodes (lanes), when the policy can fork.
+  auto lockstep_groups = [&](size_t width) {
+    if (!forkable || opt.closed_loop != "lockstep") return 1;
+    return static_cast<int>(std::min<size_t>(width, static_cast<size_t>(std::max(1, opt.workers))));
+  };
+  auto group_width = [](size_t width, int groups) { return (width + static_cast<size_t>(groups) - 1) / static_cast<size_t>(groups); };
 
   // Step-wise accuracy on expert histories: collect every (history, reference) first; then either forks answer
-  // whole episodes in order (parallel mode: prefix cache, each call timed), or batches of similar length are
-  // asked at once (latency per step = the batch's wall time divided by its size).
+  // whole episodes in order (parallel mode: prefix cache, each call timed), or lanes of episodes are asked one
+  // step each per batched call (see below).
   if (opt.step_seeds > 0) {
+    const auto t_steps = std::chrono::steady_clock::now();
     struct Item {
       rt::History history;
       ToolCall reference;
@@ -235,13 +264,13 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       r.latency_s = secs;
       results[i] = std::move(r);
     };
+    std::vector<std::pair<size_t, size_t>> episodes;  // [begin, end) of items
+    for (size_t i = 0; i < items.size(); ++i)
+      if (i == 0 || items[i].meta.episode != items[i - 1].meta.episode) episodes.emplace_back(i, i + 1);
+      else episodes.back().second = i + 1;
     if (forkable && opt.closed_loop == "parallel" && opt.workers > 1) {
       // One episode's prompts are prefixes of each other: a fork answers them in order, so its prefix cache
       // prefills only each step's new tokens, and the latency is each call's own.
-      std::vector<std::pair<size_t, size_t>> episodes;  // [begin, end) of items
-      for (size_t i = 0; i < items.size(); ++i)
-        if (i == 0 || items[i].meta.episode != items[i - 1].meta.episode) episodes.emplace_back(i, i + 1);
-        else episodes.back().second = i + 1;
       std::mutex m;
       long done_items = 0;
       run_on_forks(*forkable, opt.workers, episodes.size(), [&](size_t e, rt::Policy& copy) {
@@ -256,31 +285,57 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       bar.finish();
       run.steps = std::move(results);
     }
-    std::vector<size_t> order(run.steps.empty() ? items.size() : 0);
-    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::stable_sort(order.begin(), order.end(),
-                     [&](size_t a, size_t b) { return items[a].history.steps.size() < items[b].history.steps.size(); });
-    for (size_t b0 = 0; b0 < order.size(); b0 += batch) {
-      const size_t b1 = std::min(order.size(), b0 + batch);
-      std::vector<const rt::History*> hs;
-      for (size_t i = b0; i < b1; ++i) hs.push_back(&items[order[i]].history);
-      const auto t0 = std::chrono::steady_clock::now();
-      std::vector<std::string> responses;
-      if (batched) responses = batched->respond_batch(hs);
-      else
-        for (const rt::History* h : hs) responses.push_back(policy.respond(*h));
-      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      for (size_t i = b0; i < b1; ++i) score(order[i], responses.at(i - b0), secs / static_cast<double>(b1 - b0));
-      bar.update(static_cast<long>(b1));
-    }
-    if (!order.empty()) {
+    if (run.steps.empty() && !items.empty()) {
+      // Lanes: each of `batch` lanes walks one episode's steps in order and one call answers every lane's next
+      // step, so a lane's prompts are prefixes of each other and a row-caching BatchPolicy prefills only each
+      // step's new tokens. Latency per step = the call's wall time divided by its size. With groups (lockstep
+      // and workers > 1) each group has batch / groups lanes on its own fork and takes episodes from a shared
+      // counter.
+      std::atomic<size_t> next_ep{0};
+      std::mutex m;
+      long done_items = 0;
+      auto lanes_on = [&](rt::Policy& p, BatchPolicy* bp, size_t width) {
+        std::vector<std::pair<size_t, size_t>> lanes;  // [next item, end) of the lane's episode
+        for (;;) {
+          for (auto& lane : lanes)
+            if (lane.first == lane.second)
+              if (const size_t e = next_ep++; e < episodes.size()) lane = episodes[e];
+          while (lanes.size() < width)
+            if (const size_t e = next_ep++; e < episodes.size()) lanes.push_back(episodes[e]);
+            else break;
+          std::vector<size_t> asked;
+          for (auto& lane : lanes)
+            if (lane.first < lane.second) asked.push_back(lane.first++);
+          if (asked.empty()) break;
+          std::vector<const rt::History*> hs;
+          for (size_t i : asked) hs.push_back(&items[i].history);
+          const auto t0 = std::chrono::steady_clock::now();
+          std::vector<std::string> responses;
+          if (bp) responses = bp->respond_batch(hs);
+          else
+            for (const rt::History* h : hs) responses.push_back(p.respond(*h));
+          const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          for (size_t k = 0; k < asked.size(); ++k) score(asked[k], responses.at(k), secs / static_cast<double>(asked.size()));
+          std::lock_guard<std::mutex> lk(m);
+          done_items += static_cast<long>(asked.size());
+          bar.update(done_items);
+        }
+      };
+      if (batched) {
+        const int groups = lockstep_groups(batch);
+        run_groups(*batched, forkable, groups, [&](int, BatchPolicy& bp) { lanes_on(bp, &bp, group_width(batch, groups)); });
+      } else {
+        lanes_on(policy, nullptr, 1);
+      }
       bar.finish();
       run.steps = std::move(results);
     }
+    run.stepwise_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_steps).count();
   }
 
   // Closed-loop success: the policy drives the simulator.
   if (opt.success_seeds > 0) {
+    const auto t_loop = std::chrono::steady_clock::now();
     std::vector<std::pair<const Guideline*, uint64_t>> jobs;
     for (const Guideline* g : gs)
       for (int s = 0; s < opt.success_seeds; ++s) jobs.emplace_back(g, opt.first_seed + 1000 + static_cast<uint64_t>(s));
@@ -291,10 +346,19 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
         run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, copy, eo);
       }, bar);
     } else if (batched && opt.closed_loop == "lockstep" && batch > 1) {
-      Lockstep ls(*batched);
-      ls.run(jobs.size(), static_cast<int>(batch), [&](size_t i, rt::Policy& proxy) {
-        run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, proxy, eo);
-      }, bar);
+      std::atomic<size_t> next{0};
+      std::atomic<long> finished{0};
+      std::mutex bar_m;
+      const int groups = lockstep_groups(batch);
+      run_groups(*batched, forkable, groups, [&](int, BatchPolicy& bp) {
+        Lockstep ls(bp);
+        ls.run(jobs.size(), static_cast<int>(group_width(batch, groups)), next, [&](size_t i, rt::Policy& proxy) {
+          run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, proxy, eo);
+        }, [&] {
+          std::lock_guard<std::mutex> lk(bar_m);
+          bar.update(++finished);
+        });
+      });
     } else {
       for (size_t i = 0; i < jobs.size(); ++i) {
         run.episodes[i] = closed_loop_episode(hb, *jobs[i].first, jobs[i].second, policy, eo);
@@ -302,6 +366,7 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
       }
     }
     bar.finish();
+    run.closed_loop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_loop).count();
   }
   run.summary = summarize(opt.split, run.steps, run.episodes);
   return run;
@@ -311,6 +376,7 @@ void write_eval_outputs(const EvalRun& run, const std::string& out_dir, const st
                         const nlohmann::json& extra) {
   make_dirs(out_dir);
   nlohmann::json j = run.summary.to_json();
+  j["phase_wall_s"] = {{"step_wise", run.stepwise_s}, {"closed_loop", run.closed_loop_s}};
   for (const auto& [k, v] : extra.items()) j[k] = v;
   write_file_atomic(out_dir + "/eval.json", j.dump(2) + "\n");
   write_file_atomic(out_dir + "/eval.md", run.summary.markdown());

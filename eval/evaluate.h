@@ -43,9 +43,10 @@ struct EvalOptions {
   int max_episode_steps = 40;
   int batch_size = 16;  // step-wise histories per batched call (BatchPolicy)
   // "parallel" = `workers` episodes at once on forks (ForkablePolicy; each step prefills only its new tokens),
-  // for the step-wise episodes and the closed loop; "lockstep" = step-wise prompts in batches of batch_size
-  // and batch_size live closed-loop episodes answered by one batched call per round (BatchPolicy); a policy
-  // with neither answers one history at a time.
+  // for the step-wise episodes and the closed loop; "lockstep" = batch_size step-wise episodes (lanes) or live
+  // closed-loop episodes answered by one batched call per round (BatchPolicy), split into `workers` groups on
+  // forks when the policy can fork (one group's simulator steps overlap another's generation); a policy with
+  // neither answers one history at a time.
   std::string closed_loop = "parallel";
   int workers = 2;
 };
@@ -54,6 +55,7 @@ struct EvalRun {
   std::vector<StepResult> steps;
   std::vector<EpisodeResult> episodes;
   EvalSummary summary;
+  double stepwise_s = 0, closed_loop_s = 0;  // wall time of the two parts
 };
 
 EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOptions& opt);

@@ -1,7 +1,9 @@
 // ModelPolicy (see model_policy.h).
 #include "eval/model_policy.h"
 
+#include <chrono>
 #include <filesystem>
+#include <mutex>
 
 #include "common/error.h"
 #include "common/files.h"
@@ -9,6 +11,12 @@
 #include "model/checkpoint.h"
 
 namespace russ {
+
+struct ModelPolicy::Totals {
+  std::mutex m;
+  model::GenerationStats tokens;
+  double seconds = 0;
+};
 
 PromptInput prompt_input(const rt::History& h) {
   PromptInput in;
@@ -22,7 +30,8 @@ ModelPolicy::ModelPolicy(const std::string& model_dir, const nlohmann::json& too
     : name_("model:" + std::filesystem::path(model_dir).lexically_normal().string()),
       opt_(std::move(opt)),
       tmpl_(opt_.chat_template, tools_openai),
-      tools_(tools_openai) {
+      tools_(tools_openai),
+      totals_(std::make_shared<Totals>()) {
   if (!file_exists(model_dir + "/tokenizer.model"))
     fail(Location{model_dir}, "no tokenizer.model in the model directory", "evaluate a directory written by russ train");
   tok_ = std::make_shared<const model::Tokenizer>(model::Tokenizer::load(model_dir + "/tokenizer.model"));
@@ -34,7 +43,7 @@ ModelPolicy::ModelPolicy(const std::string& model_dir, const nlohmann::json& too
 
 ModelPolicy::ModelPolicy(const ModelPolicy& o)
     : BatchPolicy(), ForkablePolicy(), name_(o.name_), opt_(o.opt_), tok_(o.tok_), model_(o.model_),
-      tmpl_(o.opt_.chat_template, o.tools_), tools_(o.tools_) {
+      tmpl_(o.opt_.chat_template, o.tools_), tools_(o.tools_), totals_(o.totals_) {
   gen_ = std::make_unique<model::Generator>(model_, tok_.get(), tools_);
 }
 
@@ -42,16 +51,38 @@ ModelPolicy::~ModelPolicy() = default;
 
 std::unique_ptr<rt::Policy> ModelPolicy::fork() const { return std::unique_ptr<rt::Policy>(new ModelPolicy(*this)); }
 
-std::string ModelPolicy::respond(const rt::History& h) {
-  const std::vector<int> ids = tok_->encode(tmpl_.render_prompt(prompt_input(h)));
-  prompt_tokens_ = static_cast<int64_t>(ids.size());
+std::vector<model::Generation> ModelPolicy::generate(const std::vector<std::vector<int>>& prompts) {
+  if (!prompts.empty()) prompt_tokens_ = static_cast<int64_t>(prompts.back().size());
   model::GenerationOptions go;
   go.max_new_tokens = opt_.max_new_tokens;
   go.constrained = opt_.constrained;
   torch::NoGradGuard no_grad;
-  std::string text = gen_->generate_cached(ids, go).text;
-  if (text::ends_with(text, ChatTemplate::kImEnd)) text.resize(text.size() - std::string(ChatTemplate::kImEnd).size());
-  return text;
+  const model::GenerationStats before = gen_->stats();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<model::Generation> out = gen_->generate_rows(prompts, go);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const model::GenerationStats& after = gen_->stats();
+  std::lock_guard<std::mutex> lk(totals_->m);
+  totals_->tokens.calls += after.calls - before.calls;
+  totals_->tokens.prompt_tokens += after.prompt_tokens - before.prompt_tokens;
+  totals_->tokens.prefilled_tokens += after.prefilled_tokens - before.prefilled_tokens;
+  totals_->tokens.generated_tokens += after.generated_tokens - before.generated_tokens;
+  totals_->seconds += secs;
+  for (auto& g : out)
+    if (text::ends_with(g.text, ChatTemplate::kImEnd)) g.text.resize(g.text.size() - std::string(ChatTemplate::kImEnd).size());
+  return out;
+}
+
+nlohmann::json ModelPolicy::generation_stats() const {
+  std::lock_guard<std::mutex> lk(totals_->m);
+  const model::GenerationStats& t = totals_->tokens;
+  return {{"calls", t.calls}, {"prompt_tokens", t.prompt_tokens}, {"prefilled_tokens", t.prefilled_tokens},
+          {"generated_tokens", t.generated_tokens}, {"generation_s", totals_->seconds},
+          {"generated_tokens_per_s", totals_->seconds > 0 ? double(t.generated_tokens) / totals_->seconds : 0.0}};
+}
+
+std::string ModelPolicy::respond(const rt::History& h) {
+  return std::move(generate({tok_->encode(tmpl_.render_prompt(prompt_input(h)))}).at(0).text);
 }
 
 std::string ModelPolicy::respond(const PromptInput& in) { return respond_batch(std::vector<PromptInput>{in}).at(0); }
@@ -65,17 +96,8 @@ std::vector<std::string> ModelPolicy::respond_batch(const std::vector<const rt::
 std::vector<std::string> ModelPolicy::respond_batch(const std::vector<PromptInput>& inputs) {
   std::vector<std::vector<int>> prompts;
   for (const auto& in : inputs) prompts.push_back(tok_->encode(tmpl_.render_prompt(in)));
-  if (!prompts.empty()) prompt_tokens_ = static_cast<int64_t>(prompts.back().size());
-  model::GenerationOptions go;
-  go.max_new_tokens = opt_.max_new_tokens;
-  go.constrained = opt_.constrained;
-  torch::NoGradGuard no_grad;
   std::vector<std::string> out;
-  for (auto& g : gen_->generate(prompts, go)) {
-    std::string text = std::move(g.text);
-    if (text::ends_with(text, ChatTemplate::kImEnd)) text.resize(text.size() - std::string(ChatTemplate::kImEnd).size());
-    out.push_back(std::move(text));
-  }
+  for (auto& g : generate(prompts)) out.push_back(std::move(g.text));
   return out;
 }
 

@@ -1,7 +1,9 @@
 // ModelPolicy — a CausalLM as an rt::Policy (and a BatchPolicy): renders the history with the ChatTemplate exactly as the SFT
 // data was rendered (prompt = system, task + guideline, earlier responses and observations), generates
 // greedily with the KV-cache Generator (tool-call constrained decoding on by default) and returns the
-// response text. Single histories reuse the KV cache of the previous call's prompt + response (prefix cache). Part of russ_eval (links libtorch); the metrics stay in the torch-free russ_eval_core.
+// response text. Every call goes through the generator's row cache (model/generate.h generate_rows): a history
+// continues the cached row it extends, so each step prefills only its new tokens, single or batched. Part of
+// russ_eval (links libtorch); the metrics stay in the torch-free russ_eval_core.
 #pragma once
 
 #include <memory>
@@ -31,15 +33,18 @@ class ModelPolicy : public BatchPolicy, public ForkablePolicy {
   ModelPolicy(const std::string& model_dir, const nlohmann::json& tools_openai, ModelPolicyOptions opt = {});
   ~ModelPolicy() override;
   std::string name() const override { return name_; }
-  // One history: generation with the prefix KV cache (only the tokens new since the last call are prefilled).
+  // One history: generation on the row cache (only the tokens new since the row's last call are prefilled).
   std::string respond(const rt::History& h) override;
   // A policy on the same weights and tokenizer with its own generator and cache (one per closed-loop worker).
   std::unique_ptr<rt::Policy> fork() const override;
   std::string respond(const PromptInput& in);
-  // One left-padded batched generation over several histories (evaluate_policy's batched mode).
+  // Several histories in one batched generation on the row cache (evaluate_policy's lockstep mode).
   std::vector<std::string> respond_batch(const std::vector<const rt::History*>& histories) override;
   std::vector<std::string> respond_batch(const std::vector<PromptInput>& inputs);
   int64_t prompt_tokens() const { return prompt_tokens_; }  // of the last call
+  // Token counts and generation wall time of this policy and all its forks so far: calls, prompt_tokens,
+  // prefilled_tokens (not served by a row cache), generated_tokens, generation_s, generated_tokens_per_s.
+  nlohmann::json generation_stats() const;
 
  private:
   std::string name_;
@@ -50,6 +55,9 @@ class ModelPolicy : public BatchPolicy, public ForkablePolicy {
   std::unique_ptr<model::Generator> gen_;
   int64_t prompt_tokens_ = 0;
   nlohmann::json tools_;
+  struct Totals;  // shared by a policy and its forks
+  std::shared_ptr<Totals> totals_;
+  std::vector<model::Generation> generate(const std::vector<std::vector<int>>& prompts);
 
   ModelPolicy(const ModelPolicy& other);  // fork()
 };

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <tuple>
 
 #include "common/error.h"
 
@@ -76,46 +77,13 @@ Generator::Generator(CausalLM model, const Tokenizer* tokenizer, const nlohmann:
 Generator::~Generator() = default;
 
 std::vector<Generation> Generator::generate(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt) {
-  return run(prompts, opt, false);
-}
-
-Generation Generator::generate_cached(const std::vector<int>& prompt, const GenerationOptions& opt) {
-  return run({prompt}, opt, true).at(0);
-}
-
-std::vector<Generation> Generator::run(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt, bool reuse) {
   c10::InferenceMode inference;
   const int B = static_cast<int>(prompts.size());
-  const int V = static_cast<int>(model_->config().vocab_size);
   if (B == 0) return {};
-  if (opt.constrained && (!tok_ || !grammar_))
-    fail("constrained decoding needs a tokenizer and the tool catalog", "pass --tools or load a handbook");
-  if (!opt.stop.empty() && !tok_) fail("stop strings need a tokenizer");
-  std::unique_ptr<ToolCallGrammar> local_grammar;
-  const ToolCallGrammar* grammar = grammar_.get();
-  if (opt.constrained) {  // options may differ per call (think budget, start state)
-    local_grammar = std::make_unique<ToolCallGrammar>(tools_, opt.grammar);
-    grammar = local_grammar.get();
-  }
-  std::vector<int> eos = opt.eos_ids;
-  if (eos.empty() && tok_) {
-    eos.push_back(tok_->eos_id());
-    if (const int im_end = tok_->piece_to_id("<|im_end|>"); im_end >= 0) eos.push_back(im_end);
-  } else if (eos.empty() && model_->config().eos_token_id >= 0) {
-    eos.push_back(static_cast<int>(model_->config().eos_token_id));
-  }
-  std::vector<char> is_eos(V, 0);
-  for (int e : eos)
-    if (e >= 0 && e < V) is_eos[e] = 1;
-
+  check_prompts(prompts);
   // Left-pad to a common length; the pad cells are masked out and do not advance RoPE positions.
   size_t P = 0;
-  for (const auto& p : prompts) {
-    if (p.empty()) fail("every prompt needs at least one token");
-    P = std::max(P, p.size());
-    for (int id : p)
-      if (id < 0 || id >= V) fail("prompt token id " + std::to_string(id) + " is outside the vocabulary");
-  }
+  for (const auto& p : prompts) P = std::max(P, p.size());
   const auto dev = model_->device();
   torch::Tensor ids = torch::zeros({B, static_cast<int64_t>(P)}, torch::kInt64);
   torch::Tensor mask = torch::zeros({B, static_cast<int64_t>(P)}, torch::kBool);
@@ -126,34 +94,158 @@ std::vector<Generation> Generator::run(const std::vector<std::vector<int>>& prom
     for (size_t i = 0; i < prompts[b].size(); ++i) ids[b][off + i] = prompts[b][i];
     mask.narrow(0, b, 1).narrow(1, off, prompts[b].size()).fill_(true);
   }
-  KvCache local;
-  KvCache* cache_ptr = &local;
-  int64_t keep = 0;  // prompt tokens whose keys/values are reused from the prefix cache
-  const int64_t need = static_cast<int64_t>(P) + opt.max_new_tokens;
-  if (reuse) {
-    if (!prefix_cache_ || prefix_cache_->capacity < need) {
-      const int64_t cap = std::max<int64_t>(need + 1024, prefix_cache_ ? 2 * prefix_cache_->capacity : 0);
-      prefix_cache_ = std::make_unique<KvCache>(model_->new_cache(1, cap));
-      cached_tokens_.clear();
+  KvCache cache = model_->new_cache(B, static_cast<int64_t>(P) + opt.max_new_tokens);
+  const torch::Tensor hidden = model_->forward_cached(ids.to(dev), cache, padded ? mask.to(dev) : torch::Tensor());
+  const torch::Tensor first = model_->logits(hidden.select(1, static_cast<int64_t>(P) - 1));
+  // Every row is fed each step (finished rows an end id) so the batch keeps its shape.
+  const int first_eos = eos_ids(opt).empty() ? 0 : eos_ids(opt)[0];
+  return decode(B, first, opt, [&](const std::vector<int>& fed, const std::vector<int64_t>& next) {
+    std::vector<int64_t> all(B, first_eos);
+    for (size_t k = 0; k < next.size(); ++k) all[static_cast<size_t>(fed[k])] = next[k];
+    const torch::Tensor next_ids = torch::from_blob(all.data(), {B, 1}, torch::kInt64).to(dev);
+    return model_->logits(model_->forward_cached(next_ids, cache).squeeze(1));
+  }, /*compact=*/false);
+}
+
+Generation Generator::generate_cached(const std::vector<int>& prompt, const GenerationOptions& opt) {
+  return generate_rows({prompt}, opt).at(0);
+}
+
+std::vector<Generation> Generator::generate_rows(const std::vector<std::vector<int>>& prompts, const GenerationOptions& opt) {
+  c10::InferenceMode inference;
+  const int B = static_cast<int>(prompts.size());
+  if (B == 0) return {};
+  check_prompts(prompts);
+  int64_t need = 0;
+  for (const auto& p : prompts) need = std::max<int64_t>(need, static_cast<int64_t>(p.size()) + opt.max_new_tokens);
+  ensure_rows(B, need);
+  // Each prompt takes the free row whose tokens share the longest prefix with it (greedy over all pairs). At least
+  // one prompt token is always prefilled: its hidden state gives the first logits.
+  const int R = static_cast<int>(row_tokens_.size());
+  std::vector<std::tuple<int64_t, int, int>> pairs;  // (common prefix, prompt, row)
+  for (int b = 0; b < B; ++b)
+    for (int r = 0; r < R; ++r) {
+      const std::vector<int>& c = row_tokens_[static_cast<size_t>(r)];
+      const std::vector<int>& p = prompts[static_cast<size_t>(b)];
+      int64_t k = 0;
+      while (k < static_cast<int64_t>(c.size()) && k + 1 < static_cast<int64_t>(p.size()) && c[k] == p[k]) ++k;
+      pairs.emplace_back(k, b, r);
     }
-    const std::vector<int>& p = prompts[0];
-    while (keep < static_cast<int64_t>(cached_tokens_.size()) && keep + 1 < static_cast<int64_t>(p.size()) &&
-           cached_tokens_[keep] == p[keep])
-      ++keep;
-    KvCache& c = *prefix_cache_;
-    c.length = keep;  // forget everything after the common prefix
-    c.key_valid.narrow(1, keep, c.capacity - keep).fill_(false);
-    c.next_pos.fill_(keep);
-    c.any_padding = false;
-    cache_ptr = prefix_cache_.get();
-    reused_tokens_ = keep;
-  } else {
-    local = model_->new_cache(B, need);
+  std::stable_sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) { return std::get<0>(x) > std::get<0>(y); });
+  std::vector<int> row_of(B, -1);
+  std::vector<char> taken(R, 0);
+  std::vector<int64_t> keep(B, 0);
+  for (const auto& [k, b, r] : pairs)
+    if (row_of[b] < 0 && !taken[r]) {
+      row_of[b] = r;
+      taken[r] = 1;
+      keep[b] = k;
+    }
+  const auto dev = model_->device();
+  KvCache& cache = *rows_cache_;
+  std::vector<torch::Tensor> last;
+  std::vector<int64_t> lengths(B);
+  for (int b = 0; b < B; ++b) {  // row by row: each prefills only its new tokens, at its own length
+    const std::vector<int>& p = prompts[static_cast<size_t>(b)];
+    const int64_t n = static_cast<int64_t>(p.size()) - keep[b];
+    std::vector<int64_t> fresh(p.begin() + keep[b], p.end());
+    const torch::Tensor ids = torch::from_blob(fresh.data(), {1, n}, torch::kInt64).to(dev);
+    const torch::Tensor hidden = model_->prefill_row(ids, cache, row_of[b], keep[b]);
+    last.push_back(hidden.select(1, n - 1));
+    lengths[b] = static_cast<int64_t>(p.size());
+    row_tokens_[static_cast<size_t>(row_of[b])] = p;
+    stats_.prompt_tokens += static_cast<int64_t>(p.size());
+    stats_.prefilled_tokens += n;
   }
-  KvCache& cache = *cache_ptr;
-  const torch::Tensor fresh = ids.narrow(1, keep, static_cast<int64_t>(P) - keep);
-  torch::Tensor hidden = model_->forward_cached(fresh.to(dev), cache, padded ? mask.to(dev) : torch::Tensor());
-  torch::Tensor logits = model_->logits(hidden.select(1, static_cast<int64_t>(P) - keep - 1));
+  reused_tokens_ = keep[0];
+  last_row_ = row_of[0];
+  const torch::Tensor first = model_->logits(torch::cat(last, 0));
+  std::vector<Generation> out = decode(B, first, opt, [&](const std::vector<int>& live, const std::vector<int64_t>& next) {
+    std::vector<int64_t> rows, lens;
+    for (size_t k = 0; k < live.size(); ++k) {
+      const int b = live[k];
+      rows.push_back(row_of[b]);
+      lens.push_back(lengths[b]);
+      row_tokens_[static_cast<size_t>(row_of[b])].push_back(static_cast<int>(next[k]));  // fed back: now cached
+      ++lengths[b];
+    }
+    const torch::Tensor next_ids = torch::from_blob(const_cast<int64_t*>(next.data()),
+                                                    {static_cast<int64_t>(next.size())}, torch::kInt64).to(dev);
+    return model_->logits(model_->decode_rows(next_ids, cache, rows, lens));
+  }, /*compact=*/true);
+  ++stats_.calls;
+  for (const auto& g : out) stats_.generated_tokens += static_cast<int64_t>(g.tokens.size());
+  return out;
+}
+
+const std::vector<int>& Generator::cached_tokens() const {
+  static const std::vector<int> none;
+  return last_row_ < 0 ? none : row_tokens_[static_cast<size_t>(last_row_)];
+}
+
+void Generator::ensure_rows(int rows, int64_t capacity) {
+  const int R = rows_cache_ ? static_cast<int>(rows_cache_->batch) : 0;
+  const int64_t C = rows_cache_ ? rows_cache_->capacity : 0;
+  if (rows <= R && capacity <= C) return;
+  const int new_rows = std::max(rows, R);
+  // Room for a whole conversation at once (the model's context) so that a growing prompt rarely reallocates.
+  const int64_t new_cap = std::max<int64_t>({capacity, C > 0 ? 2 * C : 0, model_->config().max_position_embeddings});
+  auto fresh = std::make_unique<KvCache>(model_->new_cache(new_rows, new_cap));
+  for (int r = 0; r < R; ++r) {  // keep what the old rows hold
+    const int64_t n = static_cast<int64_t>(row_tokens_[static_cast<size_t>(r)].size());
+    if (n == 0) continue;
+    for (size_t l = 0; l < fresh->k.size(); ++l) {
+      fresh->k[l].select(0, r).narrow(1, 0, n).copy_(rows_cache_->k[l].select(0, r).narrow(1, 0, n));
+      fresh->v[l].select(0, r).narrow(1, 0, n).copy_(rows_cache_->v[l].select(0, r).narrow(1, 0, n));
+    }
+  }
+  rows_cache_ = std::move(fresh);
+  row_tokens_.resize(static_cast<size_t>(new_rows));
+}
+
+void Generator::check_prompts(const std::vector<std::vector<int>>& prompts) const {
+  const int V = static_cast<int>(model_->config().vocab_size);
+  for (const auto& p : prompts) {
+    if (p.empty()) fail("every prompt needs at least one token");
+    for (int id : p)
+      if (id < 0 || id >= V) fail("prompt token id " + std::to_string(id) + " is outside the vocabulary");
+  }
+}
+
+std::vector<int> Generator::eos_ids(const GenerationOptions& opt) const {
+  std::vector<int> eos = opt.eos_ids;
+  if (eos.empty() && tok_) {
+    eos.push_back(tok_->eos_id());
+    if (const int im_end = tok_->piece_to_id("<|im_end|>"); im_end >= 0) eos.push_back(im_end);
+  } else if (eos.empty() && model_->config().eos_token_id >= 0) {
+    eos.push_back(static_cast<int>(model_->config().eos_token_id));
+  }
+  return eos;
+}
+
+const ToolCallGrammar* Generator::grammar_for(const GenerationOptions& opt) {
+  if (!opt.constrained) return grammar_.get();
+  if (!tok_ || !grammar_) fail("constrained decoding needs a tokenizer and the tool catalog", "pass --tools or load a handbook");
+  const ToolGrammarOptions& g = opt.grammar;
+  const bool same = call_grammar_ && call_grammar_opt_.start_in_think == g.start_in_think &&
+                    call_grammar_opt_.max_think_chars == g.max_think_chars &&
+                    call_grammar_opt_.default_max_string == g.default_max_string;
+  if (!same) {  // options may differ per call (think budget, start state); compiled once per setting
+    call_grammar_ = std::make_unique<ToolCallGrammar>(tools_, g);
+    call_grammar_opt_ = g;
+  }
+  return call_grammar_.get();
+}
+
+std::vector<Generation> Generator::decode(int B, torch::Tensor logits, const GenerationOptions& opt,
+                                          const Advance& advance, bool compact) {
+  const int V = static_cast<int>(model_->config().vocab_size);
+  if (!opt.stop.empty() && !tok_) fail("stop strings need a tokenizer");
+  const ToolCallGrammar* grammar = grammar_for(opt);
+  const std::vector<int> eos = eos_ids(opt);
+  std::vector<char> is_eos(V, 0);
+  for (int e : eos)
+    if (e >= 0 && e < V) is_eos[e] = 1;
 
   std::vector<Generation> out(B);
   std::vector<RowState> rows(B);
@@ -171,18 +263,23 @@ std::vector<Generation> Generator::run(const std::vector<std::vector<int>>& prom
     return grammar->feed(s, text);
   };
 
+  // live: the rows whose logits are in `logits`, in order (all rows, or with compact only the unfinished ones).
+  std::vector<int> live(B);
+  std::iota(live.begin(), live.end(), 0);
   for (int step = 0; step < opt.max_new_tokens; ++step) {
     // Scores z = logits / T and their log-normaliser, vectorised over the batch; rows are then picked in C++.
     const torch::Tensor zt = (logits.to(torch::kCPU, torch::kFloat32) / T).contiguous();
     const torch::Tensor lse_t = torch::logsumexp(zt, -1).contiguous();
     const float* base = zt.data_ptr<float>();
     const float* lse_row = lse_t.data_ptr<float>();
-    std::vector<int64_t> next(B, eos.empty() ? 0 : eos[0]);
-    for (int b = 0; b < B; ++b) {
+    std::vector<int> fed;        // rows whose token is fed back (compact mode: the unfinished ones)
+    std::vector<int64_t> next;   // their tokens
+    for (size_t k = 0; k < live.size(); ++k) {
+      const int b = live[k];
       RowState& r = rows[b];
       if (r.done) continue;
-      const float* zrow = base + static_cast<size_t>(b) * V;
-      const double lse = lse_row[b];
+      const float* zrow = base + k * static_cast<size_t>(V);
+      const double lse = lse_row[k];
       int t = pick(zrow, V, nullptr, opt, rng, scratch);
       if (opt.constrained && !token_fits(r, t)) {  // sample first; mask the whole vocabulary only on rejection
         std::array<signed char, 256> first_ok;
@@ -209,11 +306,15 @@ std::vector<Generation> Generator::run(const std::vector<std::vector<int>>& prom
       Generation& g = out[b];
       g.tokens.push_back(t);
       g.logprobs.push_back(static_cast<float>(zrow[t] - lse));
-      next[b] = t;
       if (opt.constrained && !is_eos[t]) grammar->feed(r.grammar, tok_->token_text(t));
+      auto feed = [&] {
+        fed.push_back(b);
+        next.push_back(t);
+      };
       if (is_eos[t]) {
         r.done = true;
         g.finish_reason = "eos";
+        if (!compact) feed();
         continue;
       }
       if (tok_) {
@@ -229,25 +330,26 @@ std::vector<Generation> Generator::run(const std::vector<std::vector<int>>& prom
             break;
           }
         }
-        if (r.done) continue;
+        if (r.done) {
+          if (!compact) feed();
+          continue;
+        }
       }
       if (opt.constrained && grammar->complete(r.grammar) && eos.empty()) {
         r.done = true;
         g.finish_reason = "stop";
+        if (!compact) feed();
+        continue;
       }
+      feed();
     }
     if (std::all_of(rows.begin(), rows.end(), [](const RowState& r) { return r.done; })) break;
     if (step + 1 == opt.max_new_tokens) break;
-    const torch::Tensor next_ids = torch::from_blob(next.data(), {B, 1}, torch::kInt64).to(dev);
-    logits = model_->logits(model_->forward_cached(next_ids, cache).squeeze(1));
+    logits = advance(fed, next);
+    if (compact) live = std::move(fed);
   }
   for (auto& g : out)
     if (g.finish_reason.empty()) g.finish_reason = "length";
-  if (reuse) {  // the cache now holds the prompt and every generated token that was fed back
-    cached_tokens_ = prompts[0];
-    cached_tokens_.insert(cached_tokens_.end(), out[0].tokens.begin(), out[0].tokens.end());
-    cached_tokens_.resize(static_cast<size_t>(std::min<int64_t>(cache.length, static_cast<int64_t>(cached_tokens_.size()))));
-  }
   return out;
 }
 

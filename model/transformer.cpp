@@ -251,8 +251,90 @@ std::atomic<int64_t>& chunk_elements() {
   return n;
 }
 
+// One decode step of independent cache rows (decode_rows): row rows[b] of the cache holds lengths[b] tokens.
+struct RowDecode {
+  const std::vector<int64_t>* rows;
+  const std::vector<int64_t>* lengths;
+};
+
+// Attention of one new query per listed cache row over that row's own keys [0, n] (n = lengths[b], the new token's
+// key included), written by hand: OpenBLAS packs the whole key and value matrices for every [G, D] x [D, S] call
+// (sgemm_itcopy / incopy were a quarter of a batch-1 eval's profile), whereas this reads each key and value row
+// once for all G query heads of its kv head. Float accumulation; softmax in fp32 as in the batched path.
+// qs [B, H, 1, D] scaled queries (contiguous), kc / vc the cache tensors [R, KV, cap, D]; returns [B, H, 1, D].
+template <class T>
+void attend_rows_impl(const torch::Tensor& qs, const torch::Tensor& kc, const torch::Tensor& vc, const RowDecode& rd,
+                      int64_t KV, int64_t G, int64_t D, torch::Tensor& out) {
+  constexpr int64_t kMaxD = 256;  // head_dim upper bound of the stack buffers (checked by the caller)
+  const int64_t B = qs.size(0);
+  const float* qp = qs.data_ptr<float>();
+  float* op = out.data_ptr<float>();
+  const T* kp = kc.data_ptr<T>();
+  const T* vp = vc.data_ptr<T>();
+  const int64_t s_row = kc.stride(0), s_head = kc.stride(1), s_cell = kc.stride(2);
+  std::vector<float> scores;
+  for (int64_t b = 0; b < B; ++b) {
+    const int64_t row = (*rd.rows)[static_cast<size_t>(b)], n = (*rd.lengths)[static_cast<size_t>(b)] + 1;
+    scores.resize(static_cast<size_t>(G * n));
+    for (int64_t j = 0; j < KV; ++j) {
+      const T* kj = kp + row * s_row + j * s_head;
+      const T* vj = vp + row * s_row + j * s_head;
+      const float* qj = qp + (b * KV + j) * G * D;  // the G query heads of kv head j are consecutive
+      for (int64_t g = 0; g < G; ++g) {
+        const float* q = qj + g * D;
+        float* sc = scores.data() + g * n;
+        float mx = -INFINITY;
+        for (int64_t t = 0; t < n; ++t) {
+          const T* k = kj + t * s_cell;
+          float lanes[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+          int64_t d = 0;
+          for (; d + 8 <= D; d += 8)
+            for (int l = 0; l < 8; ++l) lanes[l] += q[d + l] * float(k[d + l]);
+          float dot = ((lanes[0] + lanes[1]) + (lanes[2] + lanes[3])) + ((lanes[4] + lanes[5]) + (lanes[6] + lanes[7]));
+          for (; d < D; ++d) dot += q[d] * float(k[d]);
+          sc[t] = dot;
+          mx = std::max(mx, dot);
+        }
+        double sum = 0;
+        for (int64_t t = 0; t < n; ++t) sum += (sc[t] = std::exp(sc[t] - mx));
+        const float inv = static_cast<float>(1.0 / sum);
+        for (int64_t t = 0; t < n; ++t) sc[t] *= inv;
+      }
+      float acc[8][kMaxD];
+      for (int64_t g = 0; g < G; ++g) std::fill(acc[g], acc[g] + D, 0.0f);
+      for (int64_t t = 0; t < n; ++t) {
+        const T* v = vj + t * s_cell;
+        for (int64_t g = 0; g < G; ++g) {
+          const float p = scores[static_cast<size_t>(g * n + t)];
+          float* a = acc[g];
+          for (int64_t d = 0; d < D; ++d) a[d] += p * float(v[d]);
+        }
+      }
+      for (int64_t g = 0; g < G; ++g) std::copy(acc[g], acc[g] + D, op + ((b * KV + j) * G + g) * D);
+    }
+  }
+}
+
+// Writes the new keys/values k, v [B, KV, 1, D] at column lengths[b] of cache row rows[b] and attends.
+torch::Tensor attend_rows(const torch::Tensor& qs, const torch::Tensor& k, const torch::Tensor& v, KvCache& cache,
+                          size_t layer, const RowDecode& rd, int64_t KV, int64_t G, int64_t D) {
+  torch::Tensor& kc = cache.k[layer];
+  torch::Tensor& vc = cache.v[layer];
+  for (int64_t b = 0; b < k.size(0); ++b) {
+    const int64_t row = (*rd.rows)[static_cast<size_t>(b)], col = (*rd.lengths)[static_cast<size_t>(b)];
+    kc.select(0, row).narrow(1, col, 1).copy_(k.select(0, b));
+    vc.select(0, row).narrow(1, col, 1).copy_(v.select(0, b));
+  }
+  const torch::Tensor q = qs.to(torch::kFloat32).contiguous();
+  torch::Tensor out = torch::empty(q.sizes(), q.options());
+  if (kc.scalar_type() == torch::kFloat32) attend_rows_impl<float>(q, kc, vc, rd, KV, G, D, out);
+  else attend_rows_impl<c10::BFloat16>(q, kc, vc, rd, KV, G, D, out);
+  return out.to(qs.scalar_type());
+}
+
 torch::Tensor attention(AttentionImpl& a, const ModelConfig& c, const torch::Tensor& h, const torch::Tensor& cos,
-                        const torch::Tensor& sin_half, const torch::Tensor& mask, KvCache* cache, size_t layer) {
+                        const torch::Tensor& sin_half, const torch::Tensor& mask, KvCache* cache, size_t layer,
+                        const RowDecode* rd = nullptr) {
   const int64_t B = h.size(0), L = h.size(1), H = c.num_attention_heads, KV = c.num_key_value_heads, D = c.head_dim;
   const int64_t G = H / KV;
   torch::Tensor q, k, v;
@@ -275,6 +357,11 @@ torch::Tensor attention(AttentionImpl& a, const ModelConfig& c, const torch::Ten
   q = apply_rope(q, cos, sin_half).transpose(1, 2);  // [B, H, L, D]
   k = apply_rope(k, cos, sin_half).transpose(1, 2);  // [B, KV, L, D]
   v = v.transpose(1, 2);
+  if (rd) {  // one token per listed row, each row at its own length
+    const torch::Tensor qs = q * (1.0 / std::sqrt(double(D)));
+    const torch::Tensor o = attend_rows(qs, k, v, *cache, layer, *rd, KV, G, D);
+    return a.o_proj->forward(o.view({B, H, L, D}).transpose(1, 2).reshape({B, L, H * D}));
+  }
   if (cache) {
     cache->k[layer].narrow(2, cache->length, L).copy_(k);
     cache->v[layer].narrow(2, cache->length, L).copy_(v);
@@ -369,14 +456,15 @@ std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& 
 }
 
 torch::Tensor CausalLMImpl::run(const torch::Tensor& ids, const torch::Tensor& positions, int64_t max_position,
-                                const torch::Tensor& mask, KvCache* cache) {
+                                const torch::Tensor& mask, KvCache* cache, const void* row_decode) {
+  const auto* rd = static_cast<const RowDecode*>(row_decode);
   if (ids.dim() != 2) fail("model input ids must be [batch, length]");
   const int64_t L = ids.size(1);
   auto [cos, sin_half] = rope(positions, L, max_position);
   torch::Tensor x = torch::embedding(embed_weight(), ids);
   for (size_t i = 0; i < model_->layer_ptrs.size(); ++i) {
     DecoderLayerImpl& layer = *model_->layer_ptrs[i];
-    x = x + attention(*layer.self_attn, cfg_, layer.input_layernorm->forward(x), cos, sin_half, mask, cache, i);
+    x = x + attention(*layer.self_attn, cfg_, layer.input_layernorm->forward(x), cos, sin_half, mask, cache, i, rd);
     x = x + layer.mlp->forward(layer.post_attention_layernorm->forward(x));
   }
   return model_->norm->forward(x);
@@ -456,6 +544,44 @@ torch::Tensor CausalLMImpl::forward_cached(const torch::Tensor& ids, KvCache& ca
   torch::Tensor hidden = run(ids, positions, S, mask, &cache);  // positions never exceed the cell index
   cache.length = S;
   return hidden;
+}
+
+torch::Tensor CausalLMImpl::prefill_row(const torch::Tensor& ids, KvCache& cache, int64_t row, int64_t length) {
+  if (row < 0 || row >= cache.batch) fail("KV cache row " + std::to_string(row) + " outside [0, " + std::to_string(cache.batch) + ")");
+  if (ids.dim() != 2 || ids.size(0) != 1) fail("prefill_row takes ids [1, L]");
+  KvCache view;  // the row as a batch-1 cache whose first `length` cells are kept; writes go to the shared tensors
+  view.batch = 1;
+  view.capacity = cache.capacity;
+  view.length = length;
+  for (size_t l = 0; l < cache.k.size(); ++l) {
+    view.k.push_back(cache.k[l].narrow(0, row, 1));
+    view.v.push_back(cache.v[l].narrow(0, row, 1));
+  }
+  view.key_valid = cache.key_valid.narrow(0, row, 1);
+  view.key_valid.narrow(1, 0, length).fill_(true);
+  view.next_pos = cache.next_pos.narrow(0, row, 1);
+  view.next_pos.fill_(length);
+  return forward_cached(ids, view);
+}
+
+torch::Tensor CausalLMImpl::decode_rows(const torch::Tensor& ids, KvCache& cache, const std::vector<int64_t>& rows,
+                                        const std::vector<int64_t>& lengths) {
+  const int64_t B = ids.size(0);
+  if (ids.dim() != 1 || static_cast<size_t>(B) != rows.size() || rows.size() != lengths.size())
+    fail("decode_rows takes ids [B] with one row and one length each");
+  if (cfg_.head_dim > 256 || cfg_.num_attention_heads / cfg_.num_key_value_heads > 8)
+    fail("decode_rows supports head_dim <= 256 and at most 8 query heads per kv head");
+  int64_t max_len = 0;
+  for (int64_t b = 0; b < B; ++b) {
+    if (rows[b] < 0 || rows[b] >= cache.batch) fail("KV cache row " + std::to_string(rows[b]) + " outside the cache");
+    if (lengths[b] < 0 || lengths[b] >= cache.capacity)
+      fail("KV cache capacity " + std::to_string(cache.capacity) + " exceeded", "allocate the cache with room for prompt + max_new_tokens");
+    max_len = std::max(max_len, lengths[b]);
+  }
+  const torch::Tensor positions =
+      torch::from_blob(const_cast<int64_t*>(lengths.data()), {B, 1}, torch::kInt64).to(ids.device());
+  const RowDecode rd{&rows, &lengths};
+  return run(ids.unsqueeze(1), positions, max_len + 1, torch::Tensor(), &cache, &rd).squeeze(1);
 }
 
 // ---- LoRA management -------------------------------------------------------------------------------------------

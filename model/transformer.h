@@ -92,6 +92,14 @@ class CausalLMImpl : public torch::nn::Module {
   KvCache new_cache(int64_t batch, int64_t capacity) const;
   // Appends ids [B, L] (mask as in forward) to the cache and returns final-norm hidden states [B, L, hidden].
   torch::Tensor forward_cached(const torch::Tensor& ids, KvCache& cache, const torch::Tensor& attention_mask = {});
+  // A cache whose rows are independent sequences (generate_rows): row r keeps its first `length` cells and
+  // appends ids [1, L] after them (RoPE positions length..length+L-1); returns hidden states [1, L, hidden].
+  torch::Tensor prefill_row(const torch::Tensor& ids, KvCache& cache, int64_t row, int64_t length);
+  // One token per listed row: ids [B], row rows[b] holds lengths[b] tokens in cells [0, lengths[b]); the token goes
+  // to cell lengths[b] at RoPE position lengths[b] and attends to that row's cells only. Returns hidden [B, hidden].
+  // The other rows of the cache are not touched, so rows that finished need no compute.
+  torch::Tensor decode_rows(const torch::Tensor& ids, KvCache& cache, const std::vector<int64_t>& rows,
+                            const std::vector<int64_t>& lengths);
 
   // LoRA: adds adapters to the target modules and freezes every base parameter.
   void add_lora(const LoraConfig& cfg);
@@ -119,7 +127,7 @@ class CausalLMImpl : public torch::nn::Module {
 
  private:
   torch::Tensor run(const torch::Tensor& ids, const torch::Tensor& positions, int64_t max_position,
-                    const torch::Tensor& mask, KvCache* cache);
+                    const torch::Tensor& mask, KvCache* cache, const void* row_decode = nullptr);
   // cos [b, L, 1, D] and sin half-table [b, L, 1, D/2] for positions (or 0..len-1 when undefined); every
   // position is below max_position.
   std::pair<torch::Tensor, torch::Tensor> rope(const torch::Tensor& positions, int64_t len, int64_t max_position);

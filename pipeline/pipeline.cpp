@@ -164,20 +164,24 @@ bool has_checkpoint(const std::string& run_dir) { return !trainer::latest_checkp
 json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string& model_dir, const ChatTemplateConfig& tmpl,
                 const std::string& metrics, const std::string& out_dir) {
   std::unique_ptr<rt::Policy> policy;
+  ModelPolicy* model = nullptr;
   if (model_dir.empty()) {
     policy = std::make_unique<rt::ExpertPolicy>();
   } else {
     ModelPolicyOptions mo;
     mo.max_new_tokens = ec.max_new_tokens;
     mo.chat_template = tmpl;
-    policy = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
+    auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
+    model = m.get();
+    policy = std::move(m);
   }
   const auto t0 = std::chrono::steady_clock::now();
   const EvalRun run = evaluate_policy(hb, *policy, ec.run);
   const EvalOptions& eo = ec.run;
-  const json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", eo.step_seeds},
-                      {"success_seeds", eo.success_seeds}, {"first_seed", eo.first_seed}, {"batch_size", eo.batch_size},
-                      {"closed_loop", eo.closed_loop}, {"workers", eo.workers}, {"wall_s", seconds_since(t0)}};
+  json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", eo.step_seeds},
+                {"success_seeds", eo.success_seeds}, {"first_seed", eo.first_seed}, {"batch_size", eo.batch_size},
+                {"closed_loop", eo.closed_loop}, {"workers", eo.workers}, {"wall_s", seconds_since(t0)}};
+  if (model) extra["generation"] = model->generation_stats();
   write_eval_outputs(run, out_dir, metrics, extra);
   std::printf("%s", run.summary.markdown().c_str());
   return {{"step_accuracy", run.summary.step_accuracy.value()}, {"success_rate", run.summary.success.value()},

@@ -1,6 +1,7 @@
 // Grader self-test: the expert as the policy scores 1.0 on step-wise accuracy and validity on held-out
 // guidelines, and its closed-loop success equals the simulator's own expert scans; a policy that never calls a
-// tool scores 0 with every prediction NO_CALL; batched lockstep evaluation equals one-at-a-time.
+// tool scores 0 with every prediction NO_CALL; batched lockstep evaluation (also in groups on forks) equals
+// one-at-a-time.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -120,36 +121,6 @@ TEST(Evaluate, APolicyThatNeverCallsScoresZero) {
   for (const auto& s : run.steps) EXPECT_EQ(s.predicted_tool, "NO_CALL");
 }
 
-// The expert behind the batched interface: answers each history of a batch and records the batch sizes.
-class BatchedExpert : public BatchPolicy {
- public:
-  std::string name() const override { return "batched-expert"; }
-  std::string respond(const rt::History& h) override { return expert_.respond(h); }
-  std::vector<std::string> respond_batch(const std::vector<const rt::History*>& hs) override {
-    sizes.push_back(hs.size());
-    std::vector<std::string> out;
-    for (const rt::History* h : hs) out.push_back(expert_.respond(*h));
-    return out;
-  }
-  std::vector<size_t> sizes;
-
- private:
-  rt::ExpertPolicy expert_;
-};
-
-TEST(Evaluate, BatchedLockstepEvaluationEqualsOneAtATime) {
-  EvalOptions o = small_options();
-  o.success_seeds = 3;
-  o.batch_size = 3;
-  BatchedExpert batched;
-  const EvalRun a = evaluate_policy(handbook(), batched, o);
-  rt::ExpertPolicy expert;
-  const EvalRun b = evaluate_policy(handbook(), expert, o);
-  // Several live episodes were answered by one call, and nothing else changed.
-  EXPECT_GT(*std::max_element(batched.sizes.begin(), batched.sizes.end()), 1u);
-  expect_same_results(a, b);
-}
-
 // The expert as a forkable policy: every fork counts the histories it answered.
 class ForkableExpert : public rt::Policy, public ForkablePolicy {
  public:
@@ -177,6 +148,64 @@ TEST(Evaluate, ParallelWorkersOnForksEqualOneAtATime) {
   rt::ExpertPolicy expert;
   const EvalRun b = evaluate_policy(handbook(), expert, o);
   expect_same_results(a, b);
+}
+
+// The expert behind the batched (and forkable) interface: a policy and its forks share the count of forks and the
+// largest number of histories one call answered.
+class BatchedExpert : public BatchPolicy, public ForkablePolicy {
+ public:
+  struct Counters {
+    std::atomic<int> forks{0};
+    std::atomic<size_t> largest_batch{0};
+  };
+  explicit BatchedExpert(std::shared_ptr<Counters> c) : c_(std::move(c)) {}
+  std::string name() const override { return "batched-expert"; }
+  std::string respond(const rt::History& h) override { return expert_.respond(h); }
+  std::vector<std::string> respond_batch(const std::vector<const rt::History*>& hs) override {
+    for (size_t now = c_->largest_batch.load(); hs.size() > now && !c_->largest_batch.compare_exchange_weak(now, hs.size());) {
+    }
+    std::vector<std::string> out;
+    for (const rt::History* h : hs) out.push_back(expert_.respond(*h));
+    return out;
+  }
+  std::unique_ptr<rt::Policy> fork() const override {
+    ++c_->forks;
+    return std::make_unique<BatchedExpert>(c_);
+  }
+
+ private:
+  std::shared_ptr<Counters> c_;
+  rt::ExpertPolicy expert_;
+};
+
+// Lockstep evaluation with `workers` groups sharing batch_size live episodes: its results equal the plain
+// expert's one at a time; returns the counters.
+std::shared_ptr<BatchedExpert::Counters> expect_lockstep_equals_one_at_a_time(int batch_size, int workers) {
+  EvalOptions o = small_options();
+  o.step_seeds = 2;
+  o.success_seeds = 4;
+  o.closed_loop = "lockstep";
+  o.batch_size = batch_size;
+  o.workers = workers;
+  auto counters = std::make_shared<BatchedExpert::Counters>();
+  BatchedExpert batched(counters);
+  const EvalRun a = evaluate_policy(handbook(), batched, o);
+  rt::ExpertPolicy expert;
+  const EvalRun b = evaluate_policy(handbook(), expert, o);
+  expect_same_results(a, b);
+  return counters;
+}
+
+TEST(Evaluate, BatchedLockstepEvaluationEqualsOneAtATime) {
+  const auto c = expect_lockstep_equals_one_at_a_time(3, 1);
+  EXPECT_EQ(c->forks.load(), 0) << "one group: the policy itself";
+  EXPECT_EQ(c->largest_batch.load(), 3u) << "three live episodes answered by one call";
+}
+
+TEST(Evaluate, LockstepGroupsOnForksEqualOneAtATime) {
+  const auto c = expect_lockstep_equals_one_at_a_time(4, 2);
+  EXPECT_EQ(c->forks.load(), 4) << "two groups (forks) for the step-wise lanes, two for the closed loop";
+  EXPECT_EQ(c->largest_batch.load(), 2u) << "each group answers its 2 live episodes at once";
 }
 
 }  // namespace

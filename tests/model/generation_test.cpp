@@ -1,4 +1,4 @@
-// Generation: cached decoding equals recomputation, batching does not change results, log-probs are those of the
+// Generation: cached decoding equals recomputation, batching does not change results (also over the row cache), log-probs are those of the
 // policy, sampling options behave, stop strings cut, and constrained decoding of a random model yields only
 // schema-valid tool calls.
 #include <gtest/gtest.h>
@@ -93,6 +93,44 @@ TEST(Generation, PrefixCachedGenerationOfAGrowingConversationEqualsFreshGenerati
     EXPECT_EQ(cached.reused_tokens(), expect_reuse[i]) << "prompt " << i;
   }
   EXPECT_GT(cached.cached_tokens().size(), 2u);
+}
+
+TEST(Generation, RowCachedConversationsInOneBatchEqualFreshGeneration) {
+  // Three conversations answered together for several rounds, as the lockstep evaluation asks them: each
+  // round every conversation grows by its response and an observation, one conversation ends after round 1 and a
+  // new one (sharing only a first token) takes its place, and the calls list the conversations in a different
+  // order each time. Every response equals a fresh one-prompt generation, and after round 0 each conversation
+  // prefills only its new tokens.
+  CausalLM m = random_model();
+  Generator rows(m, nullptr), fresh(m, nullptr);
+  GenerationOptions opt;
+  opt.max_new_tokens = 7;
+  opt.eos_ids = {3};  // a random model hits it now and then: rows finish at different steps
+  std::vector<std::vector<int>> conv = {{5, 17, 4, 99, 42}, {9, 8}, {20, 21, 22, 23, 24, 25, 26, 27}};
+  for (int round = 0; round < 4; ++round) {
+    if (round == 2) conv[1] = {5, 60, 61};
+    std::vector<size_t> order = {0, 1, 2};
+    std::rotate(order.begin(), order.begin() + round % 3, order.end());
+    std::vector<std::vector<int>> prompts;
+    for (size_t c : order) prompts.push_back(conv[c]);
+    const int64_t prefilled_before = rows.stats().prefilled_tokens;
+    const auto got = rows.generate_rows(prompts, opt);
+    ASSERT_EQ(got.size(), 3u);
+    int64_t expect_prefilled = 0;
+    for (size_t k = 0; k < order.size(); ++k) {
+      const auto ref = fresh.generate({prompts[k]}, opt)[0];
+      EXPECT_EQ(got[k].tokens, ref.tokens) << "round " << round << " conversation " << order[k];
+      EXPECT_EQ(got[k].finish_reason, ref.finish_reason) << "round " << round << " conversation " << order[k];
+      for (size_t t = 0; t < ref.logprobs.size(); ++t) EXPECT_NEAR(got[k].logprobs[t], ref.logprobs[t], 1e-4);
+      auto& c = conv[order[k]];
+      expect_prefilled += round == 0 || (round == 2 && order[k] == 1) ? static_cast<int64_t>(c.size()) : 4;
+      c.insert(c.end(), ref.tokens.begin(), ref.tokens.end());
+      c.insert(c.end(), {7, 8, 9});
+    }
+    // A grown conversation prefills its last response token (never fed back) and the 3 observation tokens.
+    EXPECT_EQ(rows.stats().prefilled_tokens - prefilled_before, expect_prefilled) << "round " << round;
+  }
+  EXPECT_EQ(rows.stats().calls, 4);
 }
 
 TEST(Generation, LogProbsAreThoseOfTheTemperatureScaledPolicy) {

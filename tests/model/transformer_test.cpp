@@ -1,5 +1,5 @@
 // Transformer: parity with the reference forward (Qwen3, Llama), KV-cache decoding == full forward (also for
-// left-padded batches), and the LoRA contract (merged == unmerged, adapters off == base, gradients only on LoRA).
+// left-padded batches and for independent rows of different lengths), and the LoRA contract (merged == unmerged, adapters off == base, gradients only on LoRA).
 #include <gtest/gtest.h>
 
 #include <fstream>
@@ -121,6 +121,39 @@ TEST(Transformer, ChunkedAttentionGivesTheSameLogitsAndGradients) {
         << "max |diff| " << (whole.first - chunked.first).abs().max().item<double>() << " padded " << am.defined();
     for (size_t i = 0; i < whole.second.size(); ++i)
       EXPECT_TRUE(torch::allclose(whole.second[i], chunked.second[i], 1e-5, 1e-6)) << "parameter " << i;
+  }
+}
+
+TEST(Transformer, RowsOfDifferentLengthsDecodeAsEachSequenceAlone) {
+  // Three independent sequences in one cache: each row prefilled on its own (the third in two chunks, as a
+  // conversation that grows), then decoded together, one token per listed row at its own length, in an order
+  // that is not the row order and with one row left out of a step (a finished row costs nothing).
+  for (const std::string type : {"qwen3", "llama"}) {
+    CausalLM m = random_model(tiny_config(type));
+    torch::NoGradGuard g;
+    const std::vector<int64_t> lens = {9, 3, 14};
+    std::vector<torch::Tensor> seqs;
+    for (int64_t n : lens) seqs.push_back(torch::randint(0, 128, {1, n + 2}, torch::kInt64));
+    KvCache cache = m->new_cache(3, 20);
+    m->prefill_row(seqs[0].narrow(1, 0, 9), cache, 0, 0);
+    m->prefill_row(seqs[1].narrow(1, 0, 3), cache, 1, 0);
+    m->prefill_row(seqs[2].narrow(1, 0, 6), cache, 2, 0);
+    const torch::Tensor mid = m->logits(m->prefill_row(seqs[2].narrow(1, 6, 8), cache, 2, 6));
+    EXPECT_LE(max_abs(mid[0], m->forward(seqs[2].narrow(1, 0, 14))[0].narrow(0, 6, 8)), 1e-5) << type;
+    auto token = [&](int r, int64_t i) { return seqs[static_cast<size_t>(r)][0][i].item<int64_t>(); };
+    auto expect_rows = [&](const torch::Tensor& step, const std::vector<int64_t>& rows, const std::vector<int64_t>& at) {
+      for (size_t k = 0; k < rows.size(); ++k) {
+        const torch::Tensor ref = m->forward(seqs[static_cast<size_t>(rows[k])].narrow(1, 0, at[k] + 1))[0][-1];
+        EXPECT_LE(max_abs(step[static_cast<int64_t>(k)], ref), 1e-5) << type << " row " << rows[k];
+      }
+    };
+    const std::vector<int64_t> rows1 = {2, 0, 1}, at1 = {14, 9, 3};
+    const torch::Tensor ids1 = torch::tensor({token(2, 14), token(0, 9), token(1, 3)}, torch::kInt64);
+    expect_rows(m->logits(m->decode_rows(ids1, cache, rows1, at1)), rows1, at1);
+    const std::vector<int64_t> rows2 = {0, 2}, at2 = {10, 15};  // row 1 sits this step out
+    const torch::Tensor ids2 = torch::tensor({token(0, 10), token(2, 15)}, torch::kInt64);
+    expect_rows(m->logits(m->decode_rows(ids2, cache, rows2, at2)), rows2, at2);
+    EXPECT_THROW(m->decode_rows(ids2, cache, {0, 2}, {10, 20}), russ::Error) << "past the capacity";
   }
 }
 
