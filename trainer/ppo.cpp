@@ -314,6 +314,10 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
     metrics.write(j);
   };
 
+  // Greedy validation score of the starting policy (adapter at zero = the SFT model), so the run's metrics show
+  // what PPO changed, not only where it ended.
+  if (st.step == 0) run_eval();
+
   // The loop: rollout, score, advantages, PPO epochs, KL controller, log, evaluate, checkpoint.
   while (st.step < cfg.max_steps) {
     const auto t_step = std::chrono::steady_clock::now();

@@ -81,7 +81,7 @@ struct PpoConfig {
 
   // Bookkeeping.
   int log_every = 1;
-  int eval_every = 0;               // 0 = only at the end (when val_data is given)
+  int eval_every = 0;               // 0 = only at the start and the end (when val_data is given)
   int eval_contexts = 32;           // validation contexts scored per evaluation
   int checkpoint_every = 10;        // 0 = only at the end
   int keep_checkpoints = 2;

@@ -3,6 +3,7 @@
 // task (disabled: not reliable across seeds yet); a run stopped after step k and resumed reproduces the uninterrupted run; the run directory layout; the
 // config is strict and the shipped configs parse.
 #include <filesystem>
+#include <set>
 
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -265,10 +266,12 @@ TEST(Ppo, ResumeAfterStopReproducesTheUninterruptedRunAndWritesTheRunLayout) {
   const torch::Tensor lm = merged->forward(ids), ls = start->forward(ids), la2 = with_adapter->forward(ids);
   EXPECT_LT((lm - la2).abs().max().item<double>(), 1e-4);
   EXPECT_GT((lm - ls).abs().max().item<double>(), 1e-4);
-  // Evaluation lines on the validation contexts.
-  bool has_eval = false;
-  for (const auto& j : read_jsonl(full + "/metrics.jsonl")) has_eval |= j.contains("eval/scores");
-  EXPECT_TRUE(has_eval);
+  // Evaluation lines on the validation contexts: the starting policy (step 0) and the final one.
+  std::set<int> eval_steps;
+  for (const auto& j : read_jsonl(full + "/metrics.jsonl"))
+    if (j.contains("eval/scores")) eval_steps.insert(j["step"].get<int>());
+  EXPECT_TRUE(eval_steps.count(0)) << "the SFT policy's score before any PPO update";
+  EXPECT_TRUE(eval_steps.count(c.max_steps)) << "the final policy's score";
 }
 
 TEST(Ppo, ResumeWithoutACheckpointIsAnError) {
