@@ -6,6 +6,7 @@
 #include <memory>
 
 #include <Eigen/Sparse>
+#include <Eigen/SparseCholesky>
 
 #include "common/error.h"
 #include "runtime/grid_cholesky.h"
@@ -27,6 +28,7 @@ struct GridSystem {
   std::vector<int> diag_slot;  // per unknown
   SpMat L;
   std::unique_ptr<GridCholesky> chol;
+  std::unique_ptr<Eigen::SimplicialLDLT<SpMat>> ldlt;  // reference solver
 };
 
 int unknown_of(int node, int S) {
@@ -153,10 +155,22 @@ ConfidenceMap confidence_map(const std::vector<float>& image, int N, int S, cons
       if (sink[size_t(i) * S + k]) diag[i * rows + k - 1] = 1.0, b[i * rows + k - 1] = 0.0;
   for (int u = 0; u < n; ++u) val[g.diag_slot[u]] = diag[u];
 
-  if (!g.chol) g.chol = std::make_unique<GridCholesky>(N, rows, prm.neighbours, g.L);
-  if (!g.chol->factorize(g.L))
-    fail("confidence_map: the random-walk Laplacian could not be factorised", "check the image for NaN values");
-  const Eigen::VectorXd x = g.chol->solve(b);
+  Eigen::VectorXd x;
+  if (prm.reference_solver) {
+    if (!g.ldlt) {
+      g.ldlt = std::make_unique<Eigen::SimplicialLDLT<SpMat>>();
+      g.ldlt->analyzePattern(g.L);
+    }
+    g.ldlt->factorize(g.L);
+    if (g.ldlt->info() != Eigen::Success)
+      fail("confidence_map: the random-walk Laplacian could not be factorised", "check the image for NaN values");
+    x = g.ldlt->solve(b);
+  } else {
+    if (!g.chol) g.chol = std::make_unique<GridCholesky>(N, rows, prm.neighbours, g.L);
+    if (!g.chol->factorize(g.L))
+      fail("confidence_map: the random-walk Laplacian could not be factorised", "check the image for NaN values");
+    x = g.chol->solve(b);
+  }
 
   ConfidenceMap m;
   m.lines = N, m.samples = S;

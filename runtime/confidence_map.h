@@ -19,6 +19,9 @@ struct ConfidenceParams {
   // 4: horizontal + vertical edges, γ on the horizontal ones (Karamalis' C++ RandomWalksLib); 8: adds the
   // diagonals with γ (MATLAB/MONAI). The 4-neighbour system factorises ≈3× faster.
   int neighbours = 4;
+  // Solve with Eigen's SimplicialLDLT (AMD ordering) instead of the grid multifrontal Cholesky: the same system,
+  // ≈ 2× slower; kept as the reference for the bench and the tests.
+  bool reference_solver = false;
 };
 
 struct ConfidenceMap {

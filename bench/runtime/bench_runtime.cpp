@@ -1,4 +1,5 @@
-// bench_runtime — time per random-walk confidence map on a simulated 128 × 256 frame (4- and 8-neighbour),
+// bench_runtime — time per random-walk confidence map on a simulated 128 × 256 frame (4- and 8-neighbour; grid
+// Cholesky and, for comparison, the reference SimplicialLDLT),
 // and per expert episode (all guidelines, a few seeds, no logs or images). Usage: bench_runtime [seeds].
 // Prints JSON.
 #include <chrono>
@@ -32,11 +33,13 @@ int main(int argc, char** argv) {
   p.R.col(1) = p.R.col(2).cross(p.R.col(0));
   p.t = B.apply(T.surface(y, phi));
   const sim::SimFrame f = sim::render_frame(w, p, 8.0);
-  double cm_ms[2] = {0, 0}, cm_cpu_ms[2] = {0, 0};
-  for (int v = 0; v < 2; ++v) {
+  // v: 4 / 8 neighbours with the grid Cholesky, then 4 / 8 with the reference SimplicialLDLT (same system).
+  double cm_ms[4] = {0, 0, 0, 0}, cm_cpu_ms[4] = {0, 0, 0, 0};
+  for (int v = 0; v < 4; ++v) {
     rt::ConfidenceParams prm;
-    prm.neighbours = v == 0 ? 4 : 8;
-    rt::confidence_map(f.bmode, 128, 256, prm);  // symbolic analysis once per grid size
+    prm.neighbours = v % 2 == 0 ? 4 : 8;
+    prm.reference_solver = v >= 2;
+    rt::confidence_map(f.bmode, 128, 256, prm);  // analysis once per grid size
     const int reps = 10;
     auto t0 = std::chrono::steady_clock::now();
     const double c0 = russ::bench::thread_cpu_ms();
@@ -57,9 +60,10 @@ int main(int argc, char** argv) {
   const double ep_ms = ms_since(t0) / episodes, ep_cpu_ms = (russ::bench::thread_cpu_ms() - c0) / episodes;
   std::printf("{\"bench\": \"runtime\", \"ms_per_confidence_map_128x256_4nb\": %.2f, \"cpu_ms_per_confidence_map_128x256_4nb\": %.2f, "
               "\"ms_per_confidence_map_128x256_8nb\": %.2f, \"cpu_ms_per_confidence_map_128x256_8nb\": %.2f, "
+              "\"reference_ldlt_cpu_ms_4nb\": %.2f, \"reference_ldlt_cpu_ms_8nb\": %.2f, "
               "\"episodes\": %d, \"mean_steps\": %.1f, \"ms_per_expert_episode\": %.1f, \"cpu_ms_per_expert_episode\": %.1f, "
               "\"load_average\": \"%s\"}\n",
-              cm_ms[0], cm_cpu_ms[0], cm_ms[1], cm_cpu_ms[1], episodes, double(steps) / episodes, ep_ms, ep_cpu_ms,
+              cm_ms[0], cm_cpu_ms[0], cm_ms[1], cm_cpu_ms[1], cm_cpu_ms[2], cm_cpu_ms[3], episodes, double(steps) / episodes, ep_ms, ep_cpu_ms,
               russ::bench::load_average().c_str());
   return 0;
 }

@@ -1,4 +1,5 @@
-// Confidence map (Karamalis random walk): solves the Dirichlet system to machine precision, falls with
+// Confidence map (Karamalis random walk): solves the Dirichlet system to machine precision (and like the reference
+// sparse LDLᵀ), falls with
 // depth, collapses below a strong reflector (shadow) and in uncoupled scanlines (air gap), and the contact
 // metrics see both.
 #include <gtest/gtest.h>
@@ -45,6 +46,23 @@ TEST(ConfidenceMap, SolvesTheSystemToMachinePrecision) {
       EXPECT_GE(v, 0.f);
       EXPECT_LE(v, 1.f);
     }
+  }
+}
+
+TEST(ConfidenceMap, GridCholeskyGivesTheReferenceSolversMap) {
+  // The fast solver and Eigen's SimplicialLDLT on the same system (a phantom with a shadow and an air gap,
+  // so sinks are pinned inside the grid too).
+  const std::vector<float> img = phantom(20, 40, 90, 110);
+  for (int nb : {4, 8}) {
+    ConfidenceParams fast, ref;
+    fast.neighbours = ref.neighbours = nb;
+    ref.reference_solver = true;
+    const ConfidenceMap a = confidence_map(img, N, S, fast), b = confidence_map(img, N, S, ref);
+    ASSERT_EQ(a.value.size(), b.value.size());
+    double worst = 0;
+    for (size_t i = 0; i < a.value.size(); ++i) worst = std::max(worst, double(std::abs(a.value[i] - b.value[i])));
+    EXPECT_LT(worst, 1e-6) << nb << " neighbours";
+    EXPECT_LT(a.residual, 1e-10);
   }
 }
 
