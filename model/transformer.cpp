@@ -435,6 +435,7 @@ std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& 
                                                            int64_t max_position) {
   const int64_t need = std::max(len, max_position);
   const int64_t D = cfg_.head_dim;
+  std::unique_lock<std::mutex> lock(*rope_mutex_);
   if (!rope_cos_.defined() || rope_cos_.size(0) < need || rope_cos_.scalar_type() != dtype() ||
       rope_cos_.device() != device()) {
     // Tables are constants: build them outside inference mode so training may save them for backward.
@@ -448,11 +449,13 @@ std::pair<torch::Tensor, torch::Tensor> CausalLMImpl::rope(const torch::Tensor& 
     rope_cos_ = torch::cat({freqs, freqs}, -1).cos().to(dtype());
     rope_sin_ = freqs.sin().to(dtype());  // the half table: sin(cat(f, f)) repeats it
   }
+  const torch::Tensor cos = rope_cos_, sin = rope_sin_;  // this call's handles; a later growth replaces the members
+  lock.unlock();
   if (!positions.defined())
-    return {rope_cos_.narrow(0, 0, len).view({1, len, 1, D}), rope_sin_.narrow(0, 0, len).view({1, len, 1, D / 2})};
+    return {cos.narrow(0, 0, len).view({1, len, 1, D}), sin.narrow(0, 0, len).view({1, len, 1, D / 2})};
   const int64_t B = positions.size(0), L = positions.size(1);
   const torch::Tensor flat = positions.reshape({-1});
-  return {rope_cos_.index_select(0, flat).view({B, L, 1, D}), rope_sin_.index_select(0, flat).view({B, L, 1, D / 2})};
+  return {cos.index_select(0, flat).view({B, L, 1, D}), sin.index_select(0, flat).view({B, L, 1, D / 2})};
 }
 
 torch::Tensor CausalLMImpl::run(const torch::Tensor& ids, const torch::Tensor& positions, int64_t max_position,

@@ -11,6 +11,8 @@
 // checkpoint.h, sampling in generate.h.
 #pragma once
 
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -136,6 +138,9 @@ class CausalLMImpl : public torch::nn::Module {
   std::shared_ptr<DecoderModelImpl> model_;
   torch::Tensor lm_head_weight_;  // undefined when tied
   torch::Tensor rope_cos_, rope_sin_;  // [max_pos, head_dim] fp32 tables, grown on demand
+  // Guards the tables: policies forked for parallel evaluation share one model, and whichever thread first needs
+  // a longer table grows it (unguarded, a reader could index a table being replaced: "index out of range").
+  std::shared_ptr<std::mutex> rope_mutex_ = std::make_shared<std::mutex>();
   LoraConfig lora_cfg_;
   bool has_lora_ = false, adapters_enabled_ = true, merged_ = false;
 };

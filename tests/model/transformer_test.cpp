@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <thread>
 
 #include "common/error.h"
 #include "model/checkpoint.h"
@@ -154,6 +155,41 @@ TEST(Transformer, RowsOfDifferentLengthsDecodeAsEachSequenceAlone) {
     const torch::Tensor ids2 = torch::tensor({token(0, 10), token(2, 15)}, torch::kInt64);
     expect_rows(m->logits(m->decode_rows(ids2, cache, rows2, at2)), rows2, at2);
     EXPECT_THROW(m->decode_rows(ids2, cache, {0, 2}, {10, 20}), russ::Error) << "past the capacity";
+  }
+}
+
+TEST(Transformer, ThreadsSharingAModelGrowItsPositionTablesSafely) {
+  // Forked evaluation policies share one model; each thread prefills a row at ever later positions, so the
+  // rotary tables grow (256 → … → 16k) while the other threads read them. Every result equals the one computed
+  // alone (an unguarded growth crashed `russ eval --workers 2` with "index out of range").
+  const std::vector<int64_t> at = {100, 300, 700, 1500, 3100, 6300, 12700};
+  const torch::Tensor ids = torch::tensor({{5, 7, 11}}, torch::kInt64);
+  auto run_row = [&](CausalLM& m, int64_t length) {
+    KvCache cache = m->new_cache(1, length + 3);
+    for (auto& t : cache.k) t.zero_();  // the earlier cells stand for a conversation: zeros, the same every time
+    for (auto& t : cache.v) t.zero_();
+    return m->prefill_row(ids, cache, 0, length);
+  };
+  CausalLM alone = random_model(tiny_config());
+  std::vector<torch::Tensor> ref;
+  {
+    torch::NoGradGuard g;
+    for (int64_t n : at) ref.push_back(run_row(alone, n));
+  }
+  for (int round = 0; round < 8; ++round) {
+    CausalLM m = random_model(tiny_config());  // fresh tables each round
+    std::vector<std::thread> threads;
+    std::vector<double> worst(4, 0.0);
+    for (int t = 0; t < 4; ++t)
+      threads.emplace_back([&, t] {
+        torch::NoGradGuard g;
+        for (size_t i = 0; i < at.size(); ++i) {
+          const size_t k = (i + static_cast<size_t>(t)) % at.size();  // threads ask for different lengths at once
+          worst[static_cast<size_t>(t)] = std::max(worst[static_cast<size_t>(t)], max_abs(run_row(m, at[k]), ref[k]));
+        }
+      });
+    for (auto& th : threads) th.join();
+    for (int t = 0; t < 4; ++t) EXPECT_LE(worst[static_cast<size_t>(t)], 1e-6) << "round " << round << " thread " << t;
   }
 }
 
