@@ -7,6 +7,7 @@
 #include "common/files.h"
 #include "eval/evaluate.h"
 #include "eval/model_policy.h"
+#include "model/runtime.h"
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
@@ -33,9 +34,9 @@ void register_eval(CLI::App& app) {
   e->add_option("--first-seed", opt.first_seed, "First simulator seed");
   e->add_option("--batch-size", opt.batch_size, "Histories per batched generation and live closed-loop episodes (1 = one at a time)")
       ->check(CLI::Range(1, 256));
-  e->add_option("--closed-loop", opt.closed_loop, "parallel (workers on forks, prefix KV cache) | lockstep (one batched call per round)")
+  e->add_option("--closed-loop", opt.closed_loop, "lockstep (one batched call per round over a row KV cache; default) | parallel (workers on forks)")
       ->check(CLI::IsMember({"parallel", "lockstep"}));
-  e->add_option("--workers", opt.workers, "Closed-loop episodes at once in parallel mode")->check(CLI::Range(1, 64));
+  e->add_option("--workers", opt.workers, "parallel: episodes at once on forks; lockstep: groups on forks sharing --batch-size")->check(CLI::Range(1, 64));
   static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode")->check(CLI::Range(1, 1000));
   static CLI::Option* tokens_opt = e->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
@@ -67,6 +68,7 @@ void register_eval(CLI::App& app) {
       policy = std::move(m);
       if (metrics.empty()) metrics = model_dir + "/../metrics.jsonl";
     }
+    const model::ScopedBlasThreads blas(1);  // see model/runtime.h
     const EvalRun run = evaluate_policy(hb, *policy, opt);
     nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},

@@ -41,14 +41,17 @@ struct EvalOptions {
   int success_seeds = 10;               // closed-loop episodes per guideline (0 = skip)
   uint64_t first_seed = 90000;          // seeds first_seed.. (step-wise) and first_seed + 1000.. (closed loop)
   int max_episode_steps = 40;
-  int batch_size = 16;  // step-wise histories per batched call (BatchPolicy)
+  int batch_size = 20;  // lanes / live closed-loop episodes per batched call (BatchPolicy)
   // "parallel" = `workers` episodes at once on forks (ForkablePolicy; each step prefills only its new tokens),
   // for the step-wise episodes and the closed loop; "lockstep" = batch_size step-wise episodes (lanes) or live
   // closed-loop episodes answered by one batched call per round (BatchPolicy), split into `workers` groups on
   // forks when the policy can fork (one group's simulator steps overlap another's generation); a policy with
   // neither answers one history at a time.
-  std::string closed_loop = "parallel";
-  int workers = 2;
+  // Default: lockstep, 20 live episodes, one group. Measured (docs/performance.md "Evaluation"): on the same 60
+  // steps + 20 episodes with byte-identical responses, lockstep 20 took 62.8 CPU-s against 78.9 for 2 parallel
+  // workers and 68.8 for lockstep 8; two lockstep groups of 10 took 94.7 CPU-s against 63.1 for one group.
+  std::string closed_loop = "lockstep";
+  int workers = 1;
 };
 
 struct EvalRun {

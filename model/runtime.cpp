@@ -9,7 +9,23 @@
 #include <ATen/Parallel.h>
 #include <ATen/autocast_mode.h>
 
+// OpenBLAS's pool control, weak so that another BLAS links too (then both are null).
+extern "C" void openblas_set_num_threads(int) __attribute__((weak));
+extern "C" int openblas_get_num_threads() __attribute__((weak));
+
 namespace russ::model {
+
+ScopedBlasThreads::ScopedBlasThreads(int n) {
+  if (!openblas_set_num_threads || !openblas_get_num_threads) return;
+  if (const char* env = std::getenv("OPENBLAS_NUM_THREADS"); env && *env) return;
+  previous_ = openblas_get_num_threads();
+  if (previous_ != n) openblas_set_num_threads(n);
+  else previous_ = 0;
+}
+
+ScopedBlasThreads::~ScopedBlasThreads() {
+  if (previous_ > 0) openblas_set_num_threads(previous_);
+}
 
 std::string configure_runtime(const RuntimeOptions& opt) {
   int threads = opt.threads;

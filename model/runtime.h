@@ -15,6 +15,21 @@ struct RuntimeOptions {
 // Applies the options (idempotent) and returns a one-line description, e.g. "threads=1 malloc=tuned".
 std::string configure_runtime(const RuntimeOptions& opt = {});
 
+// While alive: OpenBLAS's own thread pool at n threads (restored on destruction); does nothing when the
+// environment sets OPENBLAS_NUM_THREADS or the BLAS is not OpenBLAS. The evaluation uses 1: a `perf record` of a
+// lockstep eval with the default pool of 2 (quick pipeline, load 6) had 15 % of its samples in sched_yield (the
+// pool's spin-wait) and 15 % in the kernel (docs/performance.md "Evaluation"); training keeps the pool of 2.
+class ScopedBlasThreads {
+ public:
+  explicit ScopedBlasThreads(int n);
+  ~ScopedBlasThreads();
+  ScopedBlasThreads(const ScopedBlasThreads&) = delete;
+  ScopedBlasThreads& operator=(const ScopedBlasThreads&) = delete;
+
+ private:
+  int previous_ = 0;  // 0 = nothing changed
+};
+
 // While alive on this thread: CPU autocast to bf16 (linear and matmul run on oneDNN's avx512_bf16 GEMM, norms,
 // softmax and the loss stay fp32). The fastest LoRA training setting measured here (docs/performance.md); weights,
 // LoRA parameters and gradients stay fp32. Restores the previous autocast state on destruction.

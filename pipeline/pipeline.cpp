@@ -13,6 +13,7 @@
 #include "datasets/builder.h"
 #include "eval/evaluate.h"
 #include "eval/model_policy.h"
+#include "model/runtime.h"
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
@@ -176,6 +177,7 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
     policy = std::move(m);
   }
   const auto t0 = std::chrono::steady_clock::now();
+  const model::ScopedBlasThreads blas(1);  // see model/runtime.h
   const EvalRun run = evaluate_policy(hb, *policy, ec.run);
   const EvalOptions& eo = ec.run;
   json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", eo.step_seeds},

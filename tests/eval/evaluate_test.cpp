@@ -140,6 +140,7 @@ class ForkableExpert : public rt::Policy, public ForkablePolicy {
 TEST(Evaluate, ParallelWorkersOnForksEqualOneAtATime) {
   EvalOptions o = small_options();
   o.success_seeds = 3;
+  o.closed_loop = "parallel";
   o.workers = 2;
   auto forks = std::make_shared<std::atomic<int>>(0);
   ForkableExpert parallel(forks);
