@@ -37,7 +37,7 @@ void register_eval(CLI::App& app) {
   e->add_option("--closed-loop", opt.closed_loop, "lockstep (one batched call per round over a row KV cache; default) | parallel (workers on forks)")
       ->check(CLI::IsMember({"parallel", "lockstep"}));
   e->add_option("--workers", opt.workers, "parallel: episodes at once on forks; lockstep: groups on forks sharing --batch-size")->check(CLI::Range(1, 64));
-  static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode")->check(CLI::Range(1, 1000));
+  static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode (0 = the guideline's worst case: the longest walk its annotations allow)")->check(CLI::Range(0, 1000));
   static CLI::Option* tokens_opt = e->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");

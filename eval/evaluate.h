@@ -40,7 +40,7 @@ struct EvalOptions {
   int max_steps_per_guideline = 0;      // 0 = every step of those episodes
   int success_seeds = 10;               // closed-loop episodes per guideline (0 = skip)
   uint64_t first_seed = 90000;          // seeds first_seed.. (step-wise) and first_seed + 1000.. (closed loop)
-  int max_episode_steps = 40;
+  int max_episode_steps = 40;          // step limit of an episode; 0 = the guideline's worst case (rt::EpisodeOptions)
   int batch_size = 20;  // lanes / live closed-loop episodes per batched call (BatchPolicy)
   // "parallel" = `workers` episodes at once on forks (ForkablePolicy; each step prefills only its new tokens),
   // for the step-wise episodes and the closed loop; "lockstep" = batch_size step-wise episodes (lanes) or live

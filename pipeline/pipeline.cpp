@@ -47,7 +47,7 @@ void read_config(ConfigReader& r, EvalStageConfig& c) {
   if (first < 0) r.error("first_seed", "first_seed must be >= 0");
   if (e.step_seeds < 0) r.error("step_seeds", "step_seeds must be >= 0");
   if (e.success_seeds < 0) r.error("success_seeds", "success_seeds must be >= 0");
-  if (e.max_episode_steps < 1) r.error("max_episode_steps", "max_episode_steps must be >= 1");
+  if (e.max_episode_steps < 0) r.error("max_episode_steps", "max_episode_steps must be >= 0 (0 = each guideline's worst case)");
   if (c.max_new_tokens < 16) r.error("max_new_tokens", "max_new_tokens must be >= 16");
   if (e.batch_size < 1 || e.batch_size > 256) r.error("batch_size", "batch_size must be in [1, 256]");
 }

@@ -179,6 +179,11 @@ TEST(Pipeline, BadConfigsNameTheField) {
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": "/nonexistent/base"})").find("does not exist"), std::string::npos);
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"workers": 0}})").find("workers"),
             std::string::npos);
+  EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"max_episode_steps": -1}})")
+                .find("max_episode_steps"),
+            std::string::npos);
+  EXPECT_EQ(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"max_episode_steps": 0}})"), "accepted")
+      << "0 = each guideline's worst case";
 }
 
 }  // namespace
