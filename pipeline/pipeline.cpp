@@ -311,9 +311,18 @@ std::string write_pipeline_report(const std::string& run) {
   md << "|---|---|---|---|---|\n";
   md << "| paper: Qwen3 base | 0.651 | 0.538 | — | — |\n";
   md << "| paper: after fine-tuning (SFT + PPO) | 0.897 | 0.923 | — | — |\n";
+  // How each stage trained, from its resolved config in the run (the SFT default is a full fine-tune).
+  auto tuning = [&](const std::string& stage) -> std::string {
+    const std::string f = run + "/" + stage + "/config.json";
+    if (!file_exists(f)) return "";
+    const json c = json::parse(read_file(f), nullptr, false);
+    if (c.is_discarded()) return "";
+    if (!c.value("use_lora", true)) return " (full fine-tuning)";
+    return c.contains("lora") ? " (LoRA r" + std::to_string(c["lora"].value("r", 0)) + ")" : "";
+  };
   const std::vector<std::pair<std::string, std::string>> rows = {
-      {"base", "russ: base (embedded default)"}, {"sft", "russ: SFT (LoRA r16)"},
-      {"ppo", "russ: SFT + PPO (LoRA r8)"}, {"expert", "russ: expert policy (ceiling)"}};
+      {"base", "russ: base (embedded default)"}, {"sft", "russ: SFT" + tuning("sft")},
+      {"ppo", "russ: SFT + PPO" + tuning("ppo")}, {"expert", "russ: expert policy (ceiling)"}};
   for (const auto& [name, label] : rows) {
     const std::string f = run + "/eval/" + name + "/eval.json";
     if (!file_exists(f)) continue;

@@ -124,7 +124,7 @@ TEST(Pipeline, RunsEveryStageThenARestartRerunsOnlyWhatIsMissing) {
   const json expert = json::parse(read_file(out + "/eval/expert/eval.json"));
   EXPECT_EQ(expert["step_accuracy"].get<double>(), 1.0);
   const std::string report = read_file(out + "/report.md");
-  EXPECT_NE(report.find("russ: SFT (LoRA r16)"), std::string::npos);
+  EXPECT_NE(report.find("russ: SFT (LoRA r2)"), std::string::npos) << "the label says how the run trained (fixture: r 2)";
   EXPECT_NE(report.find("paper: Qwen3 base"), std::string::npos);
 
   // "Kill" after SFT: forget the SFT evaluation; the restart redoes it and touches nothing else.
