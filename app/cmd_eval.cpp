@@ -5,6 +5,7 @@
 #include "app/commands.h"
 #include "common/error.h"
 #include "common/files.h"
+#include "eval/copy_probe.h"
 #include "eval/evaluate.h"
 #include "eval/model_policy.h"
 #include "model/runtime.h"
@@ -12,6 +13,7 @@
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
 #include "runtime/expert.h"
+#include "trainer/base.h"
 
 namespace russ::app {
 
@@ -80,6 +82,31 @@ void register_eval(CLI::App& app) {
     if (model)
       std::cerr << "generation: " << extra["generation"].dump() << "; wall s: step-wise " << run.stepwise_s
                 << ", closed loop " << run.closed_loop_s << "\n";
+  });
+
+  auto* pr = app.add_subcommand("probe", "Copy probe: exact tool calls of a model on freshly drawn synthetic tool-use tasks (names and numbers it must copy)");
+  static std::string probe_model, probe_out, probe_base_config;
+  static CopyProbeOptions probe;
+  static int probe_tokens = ModelPolicyOptions{}.max_new_tokens;
+  pr->add_option("--model", probe_model, "HF model directory with tokenizer.model")->required();
+  pr->add_option("--episodes", probe.episodes, "Fresh synthetic tasks (one reference episode each)")->check(CLI::Range(1, 100000));
+  pr->add_option("--seed", probe.seed, "Task stream seed (the base corpus uses configs/base.json's seed)");
+  pr->add_option("--base-config", probe_base_config, "Take the task distribution from this base config's \"tasks\" (default: SyntheticTaskConfig defaults)");
+  pr->add_option("--max-new-tokens", probe_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
+  pr->add_option("--out", probe_out, "Output directory (probe.json, probe.md, responses.jsonl)")->required();
+  pr->callback([] {
+    if (!probe_base_config.empty()) probe.tasks = load_config<trainer::BaseConfig>(probe_base_config).tasks;
+    ModelPolicyOptions mo;
+    mo.max_new_tokens = probe_tokens;
+    std::unique_ptr<ModelPolicy> policy;  // made for the first task (the generator's grammar needs a tool set)
+    const model::ScopedBlasThreads blas(1);
+    const CopyProbeResult r = run_copy_probe(probe, [&](const SyntheticTask& task, const std::vector<PromptInput>& prompts) {
+      if (!policy) policy = std::make_unique<ModelPolicy>(probe_model, task.tools_openai, mo);
+      else policy->set_tools(task.tools_openai);
+      return policy->respond_batch(prompts);
+    });
+    write_copy_probe(r, probe, probe_out, {{"policy", policy->name()}, {"max_new_tokens", probe_tokens}, {"generation", policy->generation_stats()}});
+    std::cout << r.markdown();
   });
 
   auto* r = app.add_subcommand("report", "Training curves (PNG) of a run directory and the markdown of its eval.json files");

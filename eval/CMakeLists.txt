@@ -5,6 +5,7 @@ add_library(russ_eval_core
   metrics.cpp
   plots.cpp
   evaluate.cpp
+  copy_probe.cpp
 )
 target_link_libraries(russ_eval_core PUBLIC russ_common russ_reward russ_guidelines russ_runtime russ_datasets PRIVATE ${OpenCV_LIBS})
 target_include_directories(russ_eval_core PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -51,6 +51,12 @@ ModelPolicy::~ModelPolicy() = default;
 
 std::unique_ptr<rt::Policy> ModelPolicy::fork() const { return std::unique_ptr<rt::Policy>(new ModelPolicy(*this)); }
 
+void ModelPolicy::set_tools(const nlohmann::json& tools_openai) {
+  tools_ = tools_openai;
+  tmpl_ = ChatTemplate(opt_.chat_template, tools_);
+  gen_ = std::make_unique<model::Generator>(model_, tok_.get(), tools_);
+}
+
 std::vector<model::Generation> ModelPolicy::generate(const std::vector<std::vector<int>>& prompts) {
   if (!prompts.empty()) prompt_tokens_ = static_cast<int64_t>(prompts.back().size());
   model::GenerationOptions go;

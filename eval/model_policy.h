@@ -37,6 +37,9 @@ class ModelPolicy : public BatchPolicy, public ForkablePolicy {
   std::string respond(const rt::History& h) override;
   // A policy on the same weights and tokenizer with its own generator and cache (one per closed-loop worker).
   std::unique_ptr<rt::Policy> fork() const override;
+  // Another tool set on the same weights (the copy probe's synthetic tasks): a new template and generator
+  // (grammar), the row cache dropped.
+  void set_tools(const nlohmann::json& tools_openai);
   std::string respond(const PromptInput& in);
   // Several histories in one batched generation on the row cache (evaluate_policy's lockstep mode).
   std::vector<std::string> respond_batch(const std::vector<const rt::History*>& histories) override;

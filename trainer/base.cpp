@@ -23,7 +23,10 @@ void read_config(ConfigReader& r, BaseConfig& c) {
   c.seed = static_cast<uint64_t>(seed);
   r.optional("trace_data", c.trace_data);
   r.optional("vocab_size", c.vocab_size);
-  r.required("model_config", c.model_config);
+  r.optional("model_config", c.model_config);
+  r.optional("init_model", c.init_model);
+  if (c.model_config.empty() == c.init_model.empty())
+    r.error("model_config", "give exactly one of model_config (train from scratch) and init_model (continue a base)");
   r.optional("train", c.train);
   if (!c.train.is_object()) r.error("train", "'train' must be an object of SFT loop settings");
   for (const char* k : {"base_model", "init_config", "tokenizer", "train_data", "val_data", "use_lora"})
@@ -55,8 +58,9 @@ SftConfig prepare_base(const BaseConfig& cfg, const std::string& handbook_dir, c
   write_file_atomic(out + "/synthetic_train.jsonl", train);
   write_file_atomic(out + "/synthetic_val.jsonl", val);
 
-  // 2. Tokenizer on synthetic + training traces, checked against every held-out guideline.
-  if (!cfg.trace_data.empty())
+  // 2. Tokenizer on synthetic + training traces, checked against every held-out guideline (a continued base
+  //    keeps its own tokenizer; its corpus is still checked).
+  if (!cfg.trace_data.empty() && cfg.init_model.empty())
     for (auto& [id, text] : episode_texts(cfg.trace_data, tmpl_cfg)) corpus.emplace_back(id, std::move(text));
   const Handbook hb = Handbook::load(handbook_dir);
   const LeakageReport leak = check_leakage(corpus, hb.split("heldout"));
@@ -65,16 +69,22 @@ SftConfig prepare_base(const BaseConfig& cfg, const std::string& handbook_dir, c
     fail(Location{cfg.trace_data}, "the tokenizer corpus quotes held-out guideline " + leak.leaks[0].guideline + " (" +
                                        leak.leaks[0].text_id + ": \"" + leak.leaks[0].ngram + "\")",
          "never pass held-out traces as trace_data");
-  std::vector<std::string> docs;
-  for (auto& [id, text] : corpus) docs.push_back(text);
-  model::TokenizerTrainOptions to;
-  to.vocab_size = cfg.vocab_size;
-  model::Tokenizer::train(docs, to).save(out + "/tokenizer.model");
-
-  // 3. The loop's config: every weight trainable, from a random initialisation.
   nlohmann::json j = cfg.train;
-  j["init_config"] = fs::absolute(cfg.model_config).lexically_normal().string();
-  j["tokenizer"] = out + "/tokenizer.model";
+  if (cfg.init_model.empty()) {
+    std::vector<std::string> docs;
+    for (auto& [id, text] : corpus) docs.push_back(text);
+    model::TokenizerTrainOptions to;
+    to.vocab_size = cfg.vocab_size;
+    model::Tokenizer::train(docs, to).save(out + "/tokenizer.model");
+    // 3. The loop's config: every weight trainable, from a random initialisation.
+    j["init_config"] = fs::absolute(cfg.model_config).lexically_normal().string();
+    j["tokenizer"] = out + "/tokenizer.model";
+  } else {
+    // 3. The loop's config: every weight trainable, from the given base.
+    if (!file_exists(cfg.init_model + "/tokenizer.model"))
+      fail(Location{cfg.init_model}, "init_model has no tokenizer.model", "give a model directory written by russ train");
+    j["base_model"] = fs::absolute(cfg.init_model).lexically_normal().string();
+  }
   j["train_data"] = out + "/synthetic_train.jsonl";
   if (cfg.val_episodes > 0) j["val_data"] = out + "/synthetic_val.jsonl";
   j["use_lora"] = false;

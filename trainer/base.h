@@ -28,6 +28,9 @@ struct BaseConfig {
   std::string trace_data;            // training traces added to the tokenizer corpus ("" = none)
   int vocab_size = 4000;
   std::string model_config;          // HF config.json of the architecture (vocab_size is set from the tokenizer)
+  // Or continue a base: an HF model directory whose weights start the loop and whose tokenizer is kept (no
+  // tokenizer training; trace_data and vocab_size are then unused). Exactly one of model_config / init_model.
+  std::string init_model;
   nlohmann::json train = nlohmann::json::object();  // SftConfig keys for the loop (data/model keys are filled in)
 };
 void read_config(ConfigReader& r, BaseConfig& c);

@@ -1,1 +1,1 @@
-russ_add_test(eval SOURCES metrics_test.cpp evaluate_test.cpp LIBS russ_eval_core russ_datasets)
+russ_add_test(eval SOURCES metrics_test.cpp evaluate_test.cpp copy_probe_test.cpp LIBS russ_eval_core russ_datasets)

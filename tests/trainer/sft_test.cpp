@@ -197,6 +197,24 @@ TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const BaseConfig b = load_config<BaseConfig>(configs + "/base.json");
   EXPECT_GT(b.train_episodes, 0);
   EXPECT_FALSE(b.train.contains("use_lora"));
+  const BaseConfig copy = load_config<BaseConfig>(configs + "/base_copy.json");  // continues models/base
+  EXPECT_EQ(copy.init_model, "models/base");
+  EXPECT_TRUE(copy.model_config.empty());
+}
+
+TEST(BaseConfig, NeedsExactlyOneOfModelConfigAndInitModel) {
+  const std::string dir = temp_dir("base_cfg");
+  write_file_atomic(dir + "/both.json", R"({"model_config": "c.json", "init_model": "m"})");
+  EXPECT_THROW(load_config<BaseConfig>(dir + "/both.json"), Error);
+  write_file_atomic(dir + "/neither.json", R"({"train_episodes": 10})");
+  try {
+    load_config<BaseConfig>(dir + "/neither.json");
+    ADD_FAILURE() << "a base config without a model was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("init_model"), std::string::npos) << e.what();
+  }
+  write_file_atomic(dir + "/continue.json", R"({"init_model": "models/base"})");
+  EXPECT_EQ(load_config<BaseConfig>(dir + "/continue.json").init_model, "models/base");
 }
 
 TEST(Schedule, WarmupThenCosineToTheFloor) {
