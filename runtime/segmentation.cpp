@@ -14,7 +14,7 @@ namespace russ::rt {
 OrganAppearance organ_appearance(const std::string& o) {
   OrganAppearance a;
   auto anechoic = [&](double amin, double amax, double dmin, double dmax) {
-    a.lo = 0, a.hi = 0.12, a.anechoic = true;
+    a.lo = 0, a.hi = 0.12, a.anechoic = true, a.min_noise_fraction = 0.7;
     a.min_area_mm2 = amin, a.max_area_mm2 = amax, a.min_depth_mm = dmin, a.max_depth_mm = dmax;
   };
   auto band = [&](double lo, double hi, double amin, double amax, double dmin, double dmax) {
@@ -31,8 +31,9 @@ OrganAppearance organ_appearance(const std::string& o) {
   else if (o == "liver") band(0.33, 0.48, 1000, 40000, 10, 150);
   else if (o == "spleen") band(0.37, 0.53, 400, 15000, 15, 150);
   else if (o == "pancreas") band(0.52, 0.68, 60, 4000, 30, 150);
-  else if (o == "stomach" || o == "sigmoid_colon") band(0.12, 0.30, 40, 4000, 10, 110);
-  else if (o == "appendix") band(0.12, 0.30, 8, 1500, 10, 90);
+  else if (o == "stomach" || o == "sigmoid_colon") band(0.12, 0.30, 40, 4000, 10, 110), a.max_noise_fraction = 0.4, a.echogenic_centre = true;
+  else if (o == "appendix")
+    band(0.12, 0.30, 8, 1500, 10, 90), a.max_noise_fraction = 0.4, a.echogenic_centre = true, a.smooth_lines = 3, a.smooth_samples = 5;
   else if (o == "hepatorenal_recess" || o == "splenorenal_recess") band(0.60, 0.80, 20, 3000, 20, 150);
   else if (o == "lumbar_spine" || o == "thoracic_spine" || o == "sacrum") band(0.72, 1.01, 8, 3000, 8, 110), a.bone = true;
   else fail("segmentation: no appearance model for organ '" + o + "'");
@@ -46,7 +47,7 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
   for (int i = 0; i < N; ++i)
     for (int k = 0; k < S; ++k) img.at<float>(k, i) = f.at(i, k);
   cv::Mat sm;
-  cv::blur(img, sm, cv::Size(5, 9));
+  cv::blur(img, sm, cv::Size(ap.smooth_lines, ap.smooth_samples));
   const double dr_mm = f.depth_m * 1e3 / S;
   const int near = int(10.0 / dr_mm);  // the first centimetre is skin and ring-down
   // Where each scanline's signal ends (deepest tissue-level sample) and whether it ends under a bright reflector.
@@ -61,6 +62,20 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
     for (int k = std::max(0, last - int(12 / dr_mm)); k <= last; ++k) bright_above |= sm.at<float>(k, i) > 0.7f;
     if (last < int(0.6 * S) && (bright_above || last < near + 5)) ++shadowed;
   }
+  // Uncoupled scanlines (an air gap under that part of the face: lens ring-down, then nothing) carry no
+  // echo beyond the first centimetres. The smoothing spreads their neighbours' tissue into them, which would
+  // read as dark "fluid" with tissue beneath; they and the lines the 5-wide blur mixes with them are not
+  // segmented.
+  std::vector<char> blank(N, 0), usable(N, 1);
+  const int ring_end = int(20 / dr_mm);
+  for (int i = 0; i < N; ++i) {
+    bool echo = false;
+    for (int k = ring_end; k < S && !echo; ++k) echo = img.at<float>(k, i) > 0.12f;
+    blank[i] = !echo;
+  }
+  for (int i = 0; i < N; ++i)
+    for (int j = std::max(0, i - 2); j <= std::min(N - 1, i + 2); ++j)
+      if (blank[j]) usable[i] = 0;
   cv::Mat mask(S, N, CV_8U, cv::Scalar(0));
   const int below = int(20 / dr_mm);
   // A dark acoustic shadow in the 2 cm beneath sample k (what makes a bright echo a bone surface).
@@ -89,7 +104,7 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
       if (ap.anechoic) in = in && k + 4 < signal_end[i] && k < shadow_start[i];
       else if (ap.bone) in = in && shadow_beneath(i, k);
       else in = in && k <= signal_end[i];
-      if (in) mask.at<uint8_t>(k, i) = 255;
+      if (in && usable[i]) mask.at<uint8_t>(k, i) = 255;
     }
   const cv::Mat k3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
   if (!ap.bone) cv::morphologyEx(mask, mask, cv::MORPH_OPEN, k3);
@@ -103,7 +118,7 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
   cv::Mat labels;
   const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
   struct Acc {
-    double area = 0, lat = 0, dep = 0, li = 0, ki = 0;
+    double area = 0, lat = 0, dep = 0, li = 0, ki = 0, noise = 0;
     Vec3 pos = Vec3::Zero();
   };
   std::vector<Acc> acc(n);
@@ -130,6 +145,9 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
       if (bz > z && (bx - x) * (bx - x) + (bz - z) * (bz - z) < 25.0 * 25.0) return true;
     return false;
   };
+  // Raw display value of "no echo": fluid without scatterers, a shadow or an uncoupled line (speckle of any
+  // tissue, even hypoechoic cartilage or gut wall, lies above it in all but a few per cent of its samples).
+  constexpr float kNoiseLevel = 0.05f;
   std::vector<Acc> far(n);
   std::vector<double> near_area(n, 0.0);
   for (int i = 0; i < N; ++i) {
@@ -147,6 +165,7 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
         c->dep += a * (r * std::cos(th) - f.radius_m * 1e3);
         c->pos += a * p;
         c->li += a * i, c->ki += a * k;
+        if (img.at<float>(k, i) < kNoiseLevel) c->noise += a;
       }
     }
   }
@@ -189,8 +208,17 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
     if (thickness[l] > ap.max_thickness_mm) continue;                       // too wide for the vessel
     const Acc& c = near_area[l] > 1e-9 ? far[l] : acc[l];
     if (c.area < ap.min_area_mm2 || c.area > ap.max_area_mm2) continue;
+    if (c.noise < ap.min_noise_fraction * c.area || c.noise > ap.max_noise_fraction * c.area) continue;
     const double dep = c.dep / c.area, lat = c.lat / c.area;
     if (dep < ap.min_depth_mm || dep > ap.max_depth_mm) continue;
+    const int cl = int(std::lround(c.li / c.area)), ck = int(std::lround(c.ki / c.area));
+    if (ap.echogenic_centre) {
+      double m = 0;
+      int cnt = 0;
+      for (int i = std::max(0, cl - 1); i <= std::min(N - 1, cl + 1); ++i)
+        for (int k = std::max(0, ck - 2); k <= std::min(S - 1, ck + 2); ++k) m += img.at<float>(k, i), ++cnt;
+      if (m / cnt < kNoiseLevel) continue;
+    }
     Detection d;
     d.found = true;
     d.score = c.area - 4.0 * c.area * std::abs(lat) / 100.0;  // prefer large, then central
@@ -199,7 +227,8 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
     d.depth_mm = dep;
     d.shadowed_fraction = double(shadowed) / N;
     d.position = c.pos / c.area;
-    d.line = int(std::lround(c.li / c.area)), d.sample = int(std::lround(c.ki / c.area));
+    d.line = cl, d.sample = ck;
+    d.noise_fraction = c.noise / c.area;
     out.push_back(d);
   }
   std::stable_sort(out.begin(), out.end(), [](const Detection& x, const Detection& y) { return x.score > y.score; });

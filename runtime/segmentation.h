@@ -22,6 +22,18 @@ struct OrganAppearance {
   bool fill_holes = false;          // kidney: the bright sinus is part of the organ
   double max_thickness_mm = 1e9;    // vessels are tubes: no wider than this in any direction
   bool off_spine = false;           // reject fluid lying on a bone surface (the aorta and IVC on the vertebrae)
+  // Share of a component's raw samples at the noise floor (no echo). Fluid has no scatterers: nearly all of
+  // it is at the floor, while hypoechoic solids (costal cartilage, gut wall) keep low-level speckle; a
+  // hypoechoic target whose component is mostly echo-free is an acoustic shadow or the blurred rim of a
+  // fluid lumen, not the tissue.
+  double min_noise_fraction = 0, max_noise_fraction = 1;
+  // Speckle smoothing box (scanlines × samples) before thresholding. It must stay below the target's
+  // section: a 7 mm appendix smoothed over 5 × 9 (≈ 5 × 6 mm at 6 cm) blends into the brighter fat and
+  // bowel around it and falls out of its band.
+  int smooth_lines = 5, smooth_samples = 9;
+  // Bowel (gut wall): a section's centre is its wall or its echogenic content. A ring of hypoechoic samples
+  // around an echo-free centre is the blurred wall of a vessel or another fluid lumen.
+  bool echogenic_centre = false;
 };
 // Appearance prior of a catalog organ; throws russ::Error for an unknown one.
 OrganAppearance organ_appearance(const std::string& organ);
@@ -36,6 +48,7 @@ struct Detection {
   int line = -1, sample = -1;       // centroid on the pre-scan grid (diagnostics)
   double score = 0;                 // ranking among a frame's candidates: large, then central
   double prior_mm = -1;             // distance to where the population atlas puts the organ (-1: not checked)
+  double noise_fraction = 0;        // share of the component's raw samples at the noise floor (no echo at all)
 };
 
 // Every component of the frame that fits the organ's appearance, best score first; one not-found detection
