@@ -145,7 +145,7 @@ TokenBatch make_batch(const std::vector<Sample>& samples, const std::vector<size
 }
 
 ForwardOut forward_batch(model::CausalLM& net, ValueHead* head, const TokenBatch& batch, double temperature, bool bf16,
-                         bool entropy) {
+                         bool entropy, bool value_grad_into_policy) {
   const double T = temperature > 0 ? temperature : 1.0;
   model::CpuAutocastBf16 autocast(bf16);
   const torch::Tensor hidden = net->hidden_states(batch.ids, batch.attn);  // [B, L, H]
@@ -159,7 +159,8 @@ ForwardOut forward_batch(model::CausalLM& net, ValueHead* head, const TokenBatch
   out.logprobs = logp_all.gather(-1, batch.targets.unsqueeze(-1)).squeeze(-1) * batch.mask;
   if (head) {
     model::CpuAutocastBf16 fp32(false);  // the value head stays fp32
-    out.values = (*head)->forward(h.to(torch::kFloat32)) * batch.mask;
+    const torch::Tensor hv = value_grad_into_policy ? h : h.detach();
+    out.values = (*head)->forward(hv.to(torch::kFloat32)) * batch.mask;
   }
   if (entropy) {
     // p log p with p = 0 outside the allowed set (where log p is -inf): those terms are 0.

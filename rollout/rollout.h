@@ -104,9 +104,11 @@ struct ForwardOut {
   torch::Tensor entropy;   // [B, T] categorical entropy of the same distribution (undefined if not asked)
 };
 // One forward pass of the policy (and the value head when `head` is given); differentiable unless the caller
-// holds a NoGradGuard. temperature <= 0 counts as 1.
+// holds a NoGradGuard. temperature <= 0 counts as 1. The value head reads the hidden states detached unless
+// value_grad_into_policy: the value loss then trains the head only, not the policy's adapter (a separate critic, as
+// TRL's value model and verl / OpenRLHF's critic are).
 ForwardOut forward_batch(model::CausalLM& net, ValueHead* head, const TokenBatch& batch, double temperature, bool bf16,
-                         bool entropy);
+                         bool entropy, bool value_grad_into_policy = false);
 
 // Fills logprobs / values (adapters on) and ref_logprobs (adapters off) of every sample, `batch` rows per pass.
 void score_samples(model::CausalLM& net, ValueHead& head, std::vector<Sample>& samples, double temperature, bool bf16,

@@ -72,6 +72,74 @@ std::pair<torch::Tensor, torch::Tensor> gae(const torch::Tensor& rewards, const 
   return {a, (a + v) * mask};
 }
 
+torch::Tensor group_advantages(const torch::Tensor& rewards, const torch::Tensor& scores, const torch::Tensor& mask,
+                               int group, double gamma) {
+  const int64_t N = rewards.size(0), T = rewards.size(1);
+  if (group < 2 || N % group != 0)
+    fail("group advantage over " + std::to_string(N) + " rows in groups of " + std::to_string(group),
+         "rows must come in whole groups of at least two responses to one context");
+  const torch::Tensor r = rewards * mask;
+  std::vector<torch::Tensor> to_go(static_cast<size_t>(T));
+  torch::Tensor acc = torch::zeros({N}, rewards.options());
+  for (int64_t t = T - 1; t >= 0; --t) {
+    acc = r.select(1, t) + gamma * acc;
+    to_go[static_cast<size_t>(t)] = acc;
+  }
+  const torch::Tensor g = scores.to(rewards.scalar_type()).view({N / group, group});
+  const torch::Tensor others = (g.sum(1, true) - g) / static_cast<double>(group - 1);  // leave-one-out baseline
+  return (torch::stack(to_go, 1) - others.reshape({N, 1})) * mask;
+}
+
+std::vector<bool> informative_groups(const std::vector<double>& scores, int group) {
+  if (group < 1 || scores.size() % static_cast<size_t>(group) != 0) fail("informative_groups: scores are not whole groups");
+  std::vector<bool> out(scores.size() / static_cast<size_t>(group), false);
+  for (size_t g = 0; g < out.size(); ++g)
+    for (size_t k = 1; k < static_cast<size_t>(group); ++k)
+      if (scores[g * group + k] != scores[g * group]) out[g] = true;
+  return out;
+}
+
+namespace {
+// Two-sided 97.5 % quantile of Student's t with df degrees of freedom (Cornish-Fisher expansion around the normal
+// quantile; within 0.01 of the exact value for df >= 4 and 0.001 for df >= 10).
+double t_quantile_975(double df) {
+  const double z = 1.959963984540054, z3 = z * z * z, z5 = z3 * z * z, z7 = z5 * z * z;
+  return z + (z3 + z) / (4 * df) + (5 * z5 + 16 * z3 + 3 * z) / (96 * df * df) +
+         (3 * z7 + 19 * z5 + 17 * z3 - 15 * z) / (384 * df * df * df);
+}
+}  // namespace
+
+PairedComparison paired_comparison(const std::vector<double>& before, const std::vector<double>& after) {
+  if (before.size() != after.size() || before.size() < 2)
+    fail("paired comparison of " + std::to_string(before.size()) + " and " + std::to_string(after.size()) + " values",
+         "both sides need the same contexts, at least two");
+  PairedComparison c;
+  c.n = static_cast<int>(before.size());
+  std::vector<double> d(before.size());
+  for (size_t i = 0; i < d.size(); ++i) {
+    d[i] = after[i] - before[i];
+    c.before += before[i] / c.n;
+    c.after += after[i] / c.n;
+    c.delta += d[i] / c.n;
+    if (d[i] > 1e-12) ++c.improved;
+    else if (d[i] < -1e-12) ++c.worsened;
+    else ++c.ties;
+  }
+  double ss = 0;
+  for (double x : d) ss += (x - c.delta) * (x - c.delta);
+  c.se = std::sqrt(ss / (c.n - 1) / c.n);
+  const double t = t_quantile_975(c.n - 1);
+  c.lo = c.delta - t * c.se;
+  c.hi = c.delta + t * c.se;
+  // Exact sign test: P(X <= min(k, m - k)) doubled, X ~ Binomial(m, 1/2) over the m contexts that changed.
+  const int m = c.improved + c.worsened, k = std::min(c.improved, c.worsened);
+  double p = 0;
+  for (int i = 0; i <= k && m > 0; ++i)
+    p += std::exp(std::lgamma(m + 1.0) - std::lgamma(i + 1.0) - std::lgamma(m - i + 1.0) - m * std::log(2.0));
+  c.sign_p = m > 0 ? std::min(1.0, 2 * p) : 1.0;
+  return c;
+}
+
 void AdaptiveKlController::update(double current_kl, int n_steps) {
   const double err = std::clamp(current_kl / target - 1.0, -0.2, 0.2);
   value *= 1.0 + err * static_cast<double>(n_steps) / horizon;
@@ -172,6 +240,7 @@ Experience make_experience(const PpoConfig& cfg, const std::vector<Sample>& samp
   e.rewards = shaped_rewards(e.kl, e.scores, e.mask, kl_coef);
   if (cfg.whiten_rewards) e.rewards = masked_whiten(e.rewards, e.mask, /*shift_mean=*/false);
   std::tie(e.advantages, e.returns) = gae(e.rewards, e.values, e.mask, cfg.gamma, cfg.lam);
+  if (cfg.advantage == "group") e.advantages = group_advantages(e.rewards, e.scores, e.mask, cfg.samples_per_context, cfg.gamma);
   // Whitened over the tokens the policy chose: forced tokens carry no policy gradient, and their advantages
   // (which the value targets do not use) would only shift the statistics.
   e.advantages = masked_whiten(e.advantages, e.choice) * e.mask;
@@ -187,6 +256,20 @@ struct UpdateStats {
 };
 
 // ---- evaluation ----------------------------------------------------------------------------------------------
+
+// The rollout's sampling settings from the config (temperature, grammar, batching); callers set the seed.
+rollout::RolloutOptions sampling_options(const PpoConfig& cfg) {
+  rollout::RolloutOptions ro;
+  ro.max_new_tokens = cfg.max_new_tokens;
+  ro.temperature = cfg.temperature;
+  ro.top_k = cfg.top_k;
+  ro.top_p = cfg.top_p;
+  ro.constrained = cfg.constrained;
+  ro.max_think_chars = cfg.max_think_chars;
+  ro.generation_batch = cfg.generation_batch;
+  ro.record_allowed = cfg.constrained_logprobs;
+  return ro;
+}
 
 json evaluate(rollout::Sampler& sampler, const std::vector<rollout::StepContext>& val, const PpoConfig& cfg) {
   rollout::RolloutOptions ro;
@@ -206,6 +289,85 @@ json evaluate(rollout::Sampler& sampler, const std::vector<rollout::StepContext>
   const double n = std::max<double>(1, static_cast<double>(s.size()));
   return {{"eval/scores", score / n}, {"eval/valid_frac", valid / n}, {"eval/tool_match_frac", match / n},
           {"eval/contexts", s.size()}};
+}
+
+// ---- the training-reward probe -------------------------------------------------------------------------------
+
+// probe_samples responses per probe context, sampled as the rollout samples (temperature, grammar) with the fixed
+// sampler seed probe_seed, so two policies are compared on the same contexts with the same random numbers.
+struct ProbeResult {
+  json file;                  // what probe-step-N.json holds
+  std::vector<double> means;  // per context
+  double mean = 0, valid = 0, match = 0;
+};
+
+json probe_settings(const PpoConfig& cfg) {
+  return {{"policy_model", cfg.policy_model}, {"train_data", cfg.train_data}, {"probe_contexts", cfg.probe_contexts},
+          {"probe_samples", cfg.probe_samples}, {"probe_seed", static_cast<int64_t>(cfg.probe_seed)},
+          {"temperature", cfg.temperature}, {"max_new_tokens", cfg.max_new_tokens}, {"constrained", cfg.constrained},
+          {"max_think_chars", cfg.max_think_chars}, {"generation_batch", cfg.generation_batch}};
+}
+
+ProbeResult means_of(json file) {
+  ProbeResult r;
+  for (const auto& c : file["contexts"]) {
+    double m = 0;
+    for (const auto& x : c["scores"]) m += x.get<double>();
+    r.means.push_back(m / static_cast<double>(std::max<size_t>(1, c["scores"].size())));
+  }
+  r.mean = file.value("mean", 0.0);
+  r.valid = file.value("valid_frac", 0.0);
+  r.match = file.value("tool_match_frac", 0.0);
+  r.file = std::move(file);
+  return r;
+}
+
+ProbeResult run_probe(rollout::Sampler& sampler, const std::vector<rollout::StepContext>& probe, const PpoConfig& cfg, int step) {
+  rollout::RolloutOptions ro = sampling_options(cfg);
+  ro.record_allowed = false;
+  ro.seed = cfg.probe_seed;
+  std::vector<rollout::StepContext> batch;
+  for (const auto& c : probe)
+    for (int k = 0; k < cfg.probe_samples; ++k) batch.push_back(c);
+  const std::vector<Sample> s = sampler.sample_steps(batch, ro);
+  json file = probe_settings(cfg);
+  file["step"] = step;
+  json ctx = json::array();
+  double sum = 0, valid = 0, match = 0;
+  for (size_t i = 0; i < probe.size(); ++i) {
+    json scores = json::array();
+    for (int k = 0; k < cfg.probe_samples; ++k) {
+      const Sample& x = s[i * static_cast<size_t>(cfg.probe_samples) + static_cast<size_t>(k)];
+      scores.push_back(x.score);
+      sum += x.score;
+      valid += x.breakdown.valid;
+      match += x.breakdown.tool_match;
+    }
+    ctx.push_back({{"id", probe[i].id}, {"scores", scores}});
+  }
+  const double n = static_cast<double>(std::max<size_t>(1, s.size()));
+  file["contexts"] = ctx;
+  file["mean"] = sum / n;
+  file["valid_frac"] = valid / n;
+  file["tool_match_frac"] = match / n;
+  return means_of(std::move(file));
+}
+
+std::string probe_path(const std::string& run_dir, int step) { return run_dir + "/probe-" + step_dir_name(step) + ".json"; }
+
+// The step-0 probe already in the run directory (a resumed run, or one copied there from a run of the same starting
+// policy and probe settings), or an empty result when there is none or its settings differ.
+ProbeResult existing_probe(const std::string& run_dir, const PpoConfig& cfg, const std::vector<rollout::StepContext>& probe) {
+  const std::string path = probe_path(run_dir, 0);
+  if (!fs::exists(path)) return {};
+  json file = json::parse(read_file(path));
+  const json settings = probe_settings(cfg);
+  for (const auto& [k, v] : settings.items())
+    if (!file.contains(k) || file[k] != v) return {};
+  if (!file.contains("contexts") || file["contexts"].size() != probe.size()) return {};
+  for (size_t i = 0; i < probe.size(); ++i)
+    if (file["contexts"][i].value("id", std::string()) != probe[i].id) return {};
+  return means_of(std::move(file));
 }
 
 // ---- checkpoints -------------------------------------------------------------------------------------------
@@ -318,6 +480,32 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
   // what PPO changed, not only where it ended.
   if (st.step == 0) run_eval();
 
+  // The training-reward probe of the starting policy (see PpoConfig::probe_contexts).
+  std::vector<rollout::StepContext> probe;
+  if (cfg.probe_contexts > 0) {
+    const std::vector<size_t> pick = epoch_order(contexts.size(), cfg.probe_seed, 0);
+    for (size_t i = 0; i < std::min(pick.size(), static_cast<size_t>(cfg.probe_contexts)); ++i) probe.push_back(contexts[pick[i]]);
+  }
+  auto log_probe = [&](const ProbeResult& p, double wall_s, bool reused) {
+    json j = {{"step", st.step}, {"probe/scores", p.mean}, {"probe/valid_frac", p.valid}, {"probe/tool_match_frac", p.match},
+              {"probe/contexts", probe.size()}, {"probe/samples", cfg.probe_samples}, {"time/probe", wall_s}};
+    if (reused) j["probe/reused"] = true;
+    metrics.write(j);
+  };
+  ProbeResult probe_start;
+  if (!probe.empty()) {
+    probe_start = existing_probe(opt.out_dir, cfg, probe);
+    if (probe_start.means.empty() && st.step == 0) {
+      const auto t0 = std::chrono::steady_clock::now();
+      probe_start = run_probe(sampler, probe, cfg, 0);
+      write_file_atomic(probe_path(opt.out_dir, 0), probe_start.file.dump(1));
+      log_probe(probe_start, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), false);
+    } else if (st.step == 0) {
+      log_probe(probe_start, 0, true);
+    }
+    if (!probe_start.means.empty()) result.probe_before = probe_start.mean;
+  }
+
   // The loop: rollout, score, advantages, PPO epochs, KL controller, log, evaluate, checkpoint.
   while (st.step < cfg.max_steps) {
     const auto t_step = std::chrono::steady_clock::now();
@@ -325,29 +513,50 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
     set_lrs(optim, cfg, lr_f);
 
     // 1. Rollout with the current policy (sampler stream fixed by (seed, step), so a resumed run repeats it).
-    rollout::RolloutOptions ro;
-    ro.max_new_tokens = cfg.max_new_tokens;
-    ro.temperature = cfg.temperature;
-    ro.top_k = cfg.top_k;
-    ro.top_p = cfg.top_p;
-    ro.constrained = cfg.constrained;
-    ro.max_think_chars = cfg.max_think_chars;
-    ro.generation_batch = cfg.generation_batch;
-    ro.record_allowed = cfg.constrained_logprobs;
+    rollout::RolloutOptions ro = sampling_options(cfg);
     ro.seed = cfg.seed * 1000003ull + static_cast<uint64_t>(st.step);
     std::vector<Sample> samples;
     rollout::Sampler::EpisodeStats ep_stats;
+    const int G = cfg.samples_per_context;
+    double sampled_sum = 0;
+    int sampled_n = 0, groups_seen = 0, uniform_seen = 0, rounds = 0;
     if (cfg.mode == "step") {
-      std::vector<rollout::StepContext> batch;
-      for (int i = 0; i < cfg.batch_size; ++i) {
-        if (st.cursor >= static_cast<int64_t>(contexts.size())) {
-          ++st.epoch;
-          st.cursor = 0;
-          order = epoch_order(contexts.size(), cfg.seed, st.epoch);
+      // batch_size / G contexts, each sampled G times (a group); with skip_uniform_groups only groups whose scores
+      // differ are kept, and further rounds draw new contexts until the batch is full or max_sampling_rounds is hit.
+      std::vector<Sample> last_round;
+      while (static_cast<int>(samples.size()) < cfg.batch_size && rounds < cfg.max_sampling_rounds) {
+        std::vector<rollout::StepContext> batch;
+        for (int i = 0; i < cfg.batch_size / G; ++i) {
+          if (st.cursor >= static_cast<int64_t>(contexts.size())) {
+            ++st.epoch;
+            st.cursor = 0;
+            order = epoch_order(contexts.size(), cfg.seed, st.epoch);
+          }
+          for (int k = 0; k < G; ++k) batch.push_back(contexts[order[st.cursor]]);
+          ++st.cursor;
         }
-        batch.push_back(contexts[order[st.cursor++]]);
+        rollout::RolloutOptions rr = ro;
+        rr.seed = ro.seed + 1000000007ull * static_cast<uint64_t>(rounds++);  // round 0: the single-round stream
+        std::vector<Sample> part = sampler.sample_steps(batch, rr);
+        std::vector<double> part_scores;
+        for (const auto& x : part) {
+          part_scores.push_back(x.score);
+          sampled_sum += x.score;
+          ++sampled_n;
+        }
+        const std::vector<bool> info = informative_groups(part_scores, G);
+        groups_seen += static_cast<int>(info.size());
+        for (bool b : info) uniform_seen += b ? 0 : 1;
+        if (!cfg.skip_uniform_groups) {
+          samples = std::move(part);
+          break;
+        }
+        for (size_t g = 0; g < info.size(); ++g)
+          if (info[g] && static_cast<int>(samples.size()) + G <= cfg.batch_size)
+            for (int k = 0; k < G; ++k) samples.push_back(std::move(part[g * G + static_cast<size_t>(k)]));
+        last_round = std::move(part);
       }
-      samples = sampler.sample_steps(batch, ro);
+      if (samples.empty()) samples = std::move(last_round);  // every group uniform: train on the last round as it is
     } else {
       std::vector<rollout::Sampler::EpisodeSpec> specs;
       for (int k = 0; k < cfg.episodes_per_step; ++k) {
@@ -361,8 +570,16 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
       if (samples.size() < 2) fail("episode rollout at step " + std::to_string(st.step + 1) + " gave " + std::to_string(samples.size()) +
                                    " samples", "raise episodes_per_step");
     }
-    samples.erase(std::remove_if(samples.begin(), samples.end(), [](const Sample& s) { return s.response.empty(); }),
-                  samples.end());  // no token fitted the grammar: nothing to train on
+    {  // no token fitted the grammar: nothing to train on (the whole group goes, so groups stay whole)
+      std::vector<Sample> kept;
+      for (size_t g0 = 0; g0 < samples.size(); g0 += static_cast<size_t>(G)) {
+        bool any_empty = false;
+        for (size_t k = g0; k < std::min(samples.size(), g0 + G); ++k) any_empty |= samples[k].response.empty();
+        if (!any_empty)
+          for (size_t k = g0; k < std::min(samples.size(), g0 + G); ++k) kept.push_back(std::move(samples[k]));
+      }
+      samples = std::move(kept);
+    }
     if (samples.size() < 2) fail("the rollout at PPO step " + std::to_string(st.step + 1) + " gave fewer than 2 responses");
     const double t_rollout = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_step).count();
     double step_tokens = 0;
@@ -403,7 +620,8 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
           auto take = [&](const torch::Tensor& x) { return x.index_select(0, idx).narrow(1, 0, T); };
           const torch::Tensor mask = b.mask, choice = take(ex.choice), old_lp = take(ex.logprobs), old_v = take(ex.values), adv = take(ex.advantages),
                               ret = take(ex.returns);
-          const rollout::ForwardOut f = rollout::forward_batch(policy.net, &policy.head, b, cfg.temperature, cfg.bf16_autocast, true);
+          const rollout::ForwardOut f = rollout::forward_batch(policy.net, &policy.head, b, cfg.temperature, cfg.bf16_autocast, true,
+                                                                cfg.value_grad_into_policy);
           const torch::Tensor log_ratio = (f.logprobs - old_lp) * mask;
           const torch::Tensor ratio = torch::exp(log_ratio);
           const torch::Tensor pg1 = -adv * ratio, pg2 = -adv * torch::clamp(ratio, 1.0 - cfg.cliprange, 1.0 + cfg.cliprange);
@@ -486,6 +704,11 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
                 {"env/dense_reward", dense / n},
                 {"env/valid_frac", valid / n},
                 {"env/tool_match_frac", match / n},
+                {"env/sampled_scores", sampled_n ? sampled_sum / sampled_n : dense / n},
+                {"rollout/uniform_group_frac", groups_seen ? static_cast<double>(uniform_seen) / groups_seen : 0.0},
+                {"rollout/rounds", rounds},
+                {"rollout/groups", groups_seen},
+                {"rollout/trained_responses", N},
                 {"response_length/mean", step_tokens / n},
                 {"grad_norm", grad_norm},
                 {"lr", cfg.lr * lr_f},
@@ -514,7 +737,21 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
 
   // Save: the final checkpoint, the PEFT adapter, the merged model and the value head.
   if (!result.stopped_early) {
-    run_eval();
+    if (st.step > first_step) run_eval();
+    if (!probe.empty() && st.step > 0) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const ProbeResult end = run_probe(sampler, probe, cfg, st.step);
+      write_file_atomic(probe_path(opt.out_dir, st.step), end.file.dump(1));
+      log_probe(end, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), false);
+      result.probe_after = end.mean;
+      if (!probe_start.means.empty()) {
+        const PairedComparison c = paired_comparison(probe_start.means, end.means);
+        metrics.write({{"step", st.step}, {"probe/before", c.before}, {"probe/after", c.after}, {"probe/delta", c.delta},
+                       {"probe/delta_se", c.se}, {"probe/delta_lo", c.lo}, {"probe/delta_hi", c.hi},
+                       {"probe/improved", c.improved}, {"probe/worsened", c.worsened}, {"probe/ties", c.ties},
+                       {"probe/sign_p", c.sign_p}});
+      }
+    }
     save_checkpoint(opt.out_dir, cfg, st, policy, optim);
     if (opt.save_final) {
       model::save_peft_adapter(policy.net, opt.out_dir + "/adapter", cfg.policy_model);

@@ -21,6 +21,7 @@
 
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -45,6 +46,7 @@ struct PpoResult {
   double wall_s = 0;
   double rollout_tokens_per_s = 0;  // generated tokens per second of rollout time
   double step_s = 0;                // mean wall time per PPO step in this process
+  double probe_before = -1, probe_after = -1;  // probe/scores before the first update and after the last (-1: none)
   size_t contexts = 0, skipped_contexts = 0;
   std::string model_dir;
 };
@@ -68,6 +70,22 @@ torch::Tensor shaped_rewards(const torch::Tensor& kl, const torch::Tensor& score
 // (advantages, returns = A + V), both 0 on padding.
 std::pair<torch::Tensor, torch::Tensor> gae(const torch::Tensor& rewards, const torch::Tensor& values,
                                             const torch::Tensor& mask, double gamma, double lam);
+
+// The group advantage (PpoConfig::advantage "group"): rows come in groups of `group` consecutive responses to one
+// context; A_t = Σ_{k>=t} γ^{k-t} r_k − (sum of the other rows' scores in the group) / (group − 1); 0 on padding.
+torch::Tensor group_advantages(const torch::Tensor& rewards, const torch::Tensor& scores, const torch::Tensor& mask,
+                               int group, double gamma);
+// For rows in groups of `group` consecutive scores: true for each group whose scores are not all equal.
+std::vector<bool> informative_groups(const std::vector<double>& scores, int group);
+
+// Paired comparison of per-context means before and after (same contexts, same order): mean difference with a
+// 95 % t interval, counts of contexts that rose / fell / tied, and the exact two-sided sign-test p over the
+// non-tied contexts.
+struct PairedComparison {
+  int n = 0, improved = 0, worsened = 0, ties = 0;
+  double before = 0, after = 0, delta = 0, se = 0, lo = 0, hi = 0, sign_p = 1;
+};
+PairedComparison paired_comparison(const std::vector<double>& before, const std::vector<double>& after);
 
 // Ziegler et al.'s adaptive KL controller (TRL's legacy AdaptiveKLController):
 // coef *= 1 + clip(kl / target − 1, −0.2, 0.2) · n_steps / horizon.

@@ -30,6 +30,9 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   }
   r.optional("max_prompt_tokens", c.max_prompt_tokens);
   r.optional("batch_size", c.batch_size);
+  r.optional("samples_per_context", c.samples_per_context);
+  r.optional("skip_uniform_groups", c.skip_uniform_groups);
+  r.optional("max_sampling_rounds", c.max_sampling_rounds);
   r.optional("generation_batch", c.generation_batch);
   r.optional("max_new_tokens", c.max_new_tokens);
   r.optional("temperature", c.temperature);
@@ -47,6 +50,7 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("cliprange", c.cliprange);
   r.optional("cliprange_value", c.cliprange_value);
   r.optional("vf_coef", c.vf_coef);
+  r.optional("value_grad_into_policy", c.value_grad_into_policy);
   r.optional("entropy_coef", c.entropy_coef);
   r.one_of("kl_estimator", c.kl_estimator, {"k1", "k3"});
   r.optional("kl_coef", c.kl_coef);
@@ -54,6 +58,7 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("kl_target", c.kl_target);
   r.optional("kl_horizon", c.kl_horizon);
   r.optional("whiten_rewards", c.whiten_rewards);
+  r.one_of("advantage", c.advantage, {"gae", "group"});
   r.optional("max_steps", c.max_steps);
   r.optional("lr", c.lr);
   r.optional("value_lr", c.value_lr);
@@ -73,12 +78,26 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("eval_contexts", c.eval_contexts);
   r.optional("checkpoint_every", c.checkpoint_every);
   r.optional("keep_checkpoints", c.keep_checkpoints);
+  r.optional("probe_contexts", c.probe_contexts);
+  r.optional("probe_samples", c.probe_samples);
+  int64_t probe_seed = static_cast<int64_t>(c.probe_seed);
+  r.optional("probe_seed", probe_seed);
+  c.probe_seed = static_cast<uint64_t>(probe_seed);
 
   if (c.mode == "step" && c.train_data.empty()) r.error("train_data", "step mode needs train_data (a trace JSONL file)");
   if (c.mode == "episode" && c.episodes_per_step <= 0) r.error("episodes_per_step", "episodes_per_step must be positive");
   if (c.max_episode_steps <= 0) r.error("max_episode_steps", "max_episode_steps must be positive");
   if (c.max_prompt_tokens < 0) r.error("max_prompt_tokens", "max_prompt_tokens must be >= 0 (0 = no limit)");
   if (c.batch_size < 2) r.error("batch_size", "batch_size must be at least 2 (advantage whitening needs a variance)");
+  if (c.samples_per_context <= 0 || c.batch_size % c.samples_per_context != 0)
+    r.error("samples_per_context", "samples_per_context must be positive and divide batch_size");
+  if (c.mode == "episode" && c.samples_per_context != 1)
+    r.error("samples_per_context", "episode mode samples one response per state (samples_per_context 1)");
+  if (c.skip_uniform_groups && c.samples_per_context < 2)
+    r.error("skip_uniform_groups", "skip_uniform_groups needs samples_per_context >= 2 (a group of one is always uniform)");
+  if (c.max_sampling_rounds <= 0) r.error("max_sampling_rounds", "max_sampling_rounds must be positive");
+  if (c.advantage == "group" && c.samples_per_context < 2)
+    r.error("advantage", "the group advantage needs samples_per_context >= 2 (a leave-one-out baseline)");
   if (c.generation_batch <= 0) r.error("generation_batch", "generation_batch must be positive");
   if (c.max_new_tokens <= 0) r.error("max_new_tokens", "max_new_tokens must be positive");
   if (!(c.temperature > 0)) r.error("temperature", "PPO samples: temperature must be > 0");
@@ -107,6 +126,9 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   if (c.eval_contexts <= 0) r.error("eval_contexts", "eval_contexts must be positive");
   if (c.checkpoint_every < 0) r.error("checkpoint_every", "checkpoint_every must be >= 0");
   if (c.keep_checkpoints <= 0) r.error("keep_checkpoints", "keep at least one checkpoint");
+  if (c.probe_contexts < 0) r.error("probe_contexts", "probe_contexts must be >= 0 (0 = off)");
+  if (c.probe_contexts > 0 && c.mode != "step") r.error("probe_contexts", "the reward probe samples trace contexts (step mode)");
+  if (c.probe_samples <= 0) r.error("probe_samples", "probe_samples must be positive");
 }
 
 nlohmann::json to_json(const PpoConfig& c) {
@@ -122,6 +144,9 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"chat_template", chat_template_to_json(c.chat_template)},
           {"max_prompt_tokens", c.max_prompt_tokens},
           {"batch_size", c.batch_size},
+          {"samples_per_context", c.samples_per_context},
+          {"skip_uniform_groups", c.skip_uniform_groups},
+          {"max_sampling_rounds", c.max_sampling_rounds},
           {"generation_batch", c.generation_batch},
           {"max_new_tokens", c.max_new_tokens},
           {"temperature", c.temperature},
@@ -139,6 +164,7 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"cliprange", c.cliprange},
           {"cliprange_value", c.cliprange_value},
           {"vf_coef", c.vf_coef},
+          {"value_grad_into_policy", c.value_grad_into_policy},
           {"entropy_coef", c.entropy_coef},
           {"kl_estimator", c.kl_estimator},
           {"kl_coef", c.kl_coef},
@@ -146,6 +172,7 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"kl_target", c.kl_target},
           {"kl_horizon", c.kl_horizon},
           {"whiten_rewards", c.whiten_rewards},
+          {"advantage", c.advantage},
           {"max_steps", c.max_steps},
           {"lr", c.lr},
           {"value_lr", c.value_lr},
@@ -162,7 +189,10 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"eval_every", c.eval_every},
           {"eval_contexts", c.eval_contexts},
           {"checkpoint_every", c.checkpoint_every},
-          {"keep_checkpoints", c.keep_checkpoints}};
+          {"keep_checkpoints", c.keep_checkpoints},
+          {"probe_contexts", c.probe_contexts},
+          {"probe_samples", c.probe_samples},
+          {"probe_seed", static_cast<int64_t>(c.probe_seed)}};
 }
 
 PpoConfig load_ppo_config(const std::string& path) {

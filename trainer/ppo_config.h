@@ -35,6 +35,15 @@ struct PpoConfig {
 
   // Rollout (TRL: temperature 0.7, top_k 0, top_p 1; response_length 53 is too short for a tool call).
   int batch_size = 16;              // responses per PPO step
+  // Groups (GRPO / RLOO sampling, ppo_anchors.md §1.8, §2.1): each step draws batch_size / samples_per_context
+  // contexts and samples each samples_per_context times (batch_size must be a multiple). 1 = one response each.
+  int samples_per_context = 1;
+  // samples_per_context > 1: a group whose responses all score the same carries no information about which
+  // response is better (TRL logs its share as frac_reward_zero_std); such groups are left out of the update and
+  // more contexts are drawn, up to max_sampling_rounds rollouts per step (DAPO's dynamic sampling). When every
+  // group of every round is uniform the last round is trained on as it is.
+  bool skip_uniform_groups = false;
+  int max_sampling_rounds = 1;
   int generation_batch = 8;         // prompts per generate() call
   int max_new_tokens = 160;
   double temperature = 0.7;
@@ -58,6 +67,11 @@ struct PpoConfig {
   double cliprange = 0.2;
   double cliprange_value = 0.2;
   double vf_coef = 0.1;
+  // true: the value loss's gradient also flows through the shared hidden states into the policy's LoRA (TRL's legacy
+  // AutoModelForCausalLMWithValueHead). false (default): the head reads them detached, so only the policy loss moves
+  // the adapter — measured on the default: with the shared gradient a fresh critic's loss (~0.5, vs a policy loss
+  // ~1e-3) drove the adapter and the sampled training reward fell (docs/notes/issue-7.md, Session 5).
+  bool value_grad_into_policy = false;
   double entropy_coef = 0.0;        // TRL has no entropy bonus; entropy is tracked either way
   std::string kl_estimator = "k1";  // "k1": logp - ref; "k3": (r - 1) - log r with r = ref/p
   double kl_coef = 0.05;            // initial coefficient of the per-token KL penalty in the reward
@@ -65,6 +79,11 @@ struct PpoConfig {
   double kl_target = 6.0;
   double kl_horizon = 10000.0;
   bool whiten_rewards = false;
+  // "gae": GAE(gamma, lam) over the value head (TRL / verl / OpenRLHF default). "group" (needs samples_per_context
+  // > 1): A_t = (return-to-go of the shaped reward from token t) − the leave-one-out mean score of the other
+  // responses of the same context (RLOO; OpenRLHF's rloo estimator), then whitened as GAE's. The value head is
+  // still trained on the GAE returns (logged, not used), so the run directory keeps its layout.
+  std::string advantage = "gae";
 
   // Optimisation. LoRA wants ~10x the full fine-tuning LR (TRL 3e-6 -> 3e-5; "LoRA Without Regret"); the
   // fresh value head learns at 10x that (critic/actor LR ratio of verl and OpenRLHF).
@@ -84,6 +103,13 @@ struct PpoConfig {
   int eval_every = 0;               // 0 = only at the start and the end (when val_data is given)
   int eval_contexts = 32;           // validation contexts scored per evaluation
   int checkpoint_every = 10;        // 0 = only at the end
+  // Training-reward probe: the mean dense reward of responses sampled at `temperature` on a fixed set of training
+  // contexts (probe_contexts of train_data drawn by probe_seed, probe_samples each, sampler seed probe_seed), before
+  // the first update and after the last, written to probe-step-NNNNNN.json; the end compares the two paired by
+  // context (probe/delta with a 95 % t interval, improved / worsened counts, exact sign-test p). 0 = off.
+  int probe_contexts = 0;
+  int probe_samples = 2;
+  uint64_t probe_seed = 4242;
   int keep_checkpoints = 2;
 };
 

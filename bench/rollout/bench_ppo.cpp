@@ -4,8 +4,14 @@
 // reference log-probabilities and values, update = the PPO epochs), rollout tokens/s, peak RSS and the 1-minute load
 // average at the start. The policy model defaults to the config's; any HF directory of the default size works.
 //   bench_ppo [--config C] [--model DIR] [--data JSONL] [--steps N] [--batch B] [--threads T] [--out DIR] [--handbook DIR]
+//             [--probe-contexts N] [--probe-samples K] [--save]
+// --save keeps the run's adapter/, model/ and value_head.safetensors in --out (a measured run that is also usable).
+// --steps 0 with --probe-contexts N only runs the training-reward probe of the model (PpoConfig::probe_contexts) and
+// leaves its probe-step-000000.json in --out; copied into a run directory of the same starting model and probe
+// settings, train_ppo reuses it as its step-0 probe.
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -23,7 +29,8 @@ using namespace russ;
 
 int main(int argc, char** argv) {
   std::string config = "configs/ppo.json", model_dir, data, out, hb = RUSS_DEFAULT_HANDBOOK;
-  int steps = 2, threads = 1, batch = 0;
+  int steps = 2, threads = 1, batch = 0, probe_contexts = -1, probe_samples = 0;
+  bool save = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool v = i + 1 < argc;
@@ -35,8 +42,11 @@ int main(int argc, char** argv) {
     else if (a == "--threads" && v) threads = std::atoi(argv[++i]);
     else if (a == "--out" && v) out = argv[++i];
     else if (a == "--handbook" && v) hb = argv[++i];
+    else if (a == "--probe-contexts" && v) probe_contexts = std::atoi(argv[++i]);
+    else if (a == "--probe-samples" && v) probe_samples = std::atoi(argv[++i]);
+    else if (a == "--save") save = true;
     else {
-      std::fprintf(stderr, "usage: bench_ppo [--config C] [--model DIR] [--data JSONL] [--steps N] [--batch B] [--threads T] [--out DIR]\n");
+      std::fprintf(stderr, "usage: bench_ppo [--config C] [--model DIR] [--data JSONL] [--steps N] [--batch B] [--threads T] [--out DIR] [--probe-contexts N] [--probe-samples K] [--save]\n");
       return 2;
     }
   }
@@ -50,14 +60,16 @@ int main(int argc, char** argv) {
     if (!model_dir.empty()) cfg.policy_model = std::filesystem::absolute(model_dir).string();
     if (!data.empty()) cfg.train_data = std::filesystem::absolute(data).string();
     if (batch > 0) cfg.batch_size = cfg.generation_batch = batch;
-    cfg.max_steps = steps;
+    cfg.max_steps = std::max(0, steps);
+    if (probe_contexts >= 0) cfg.probe_contexts = probe_contexts;
+    if (probe_samples > 0) cfg.probe_samples = probe_samples;
     cfg.val_data.clear();
     cfg.checkpoint_every = 0;
     if (out.empty()) out = (std::filesystem::temp_directory_path() / ("bench_ppo_" + std::to_string(::getpid()))).string();
     trainer::PpoOptions po;
     po.out_dir = out;
     po.handbook_dir = hb;
-    po.save_final = false;
+    po.save_final = save;
     po.progress = false;
     const trainer::PpoResult r = trainer::train_ppo(cfg, po);
     nlohmann::json steps_j = nlohmann::json::array();
@@ -92,6 +104,8 @@ int main(int argc, char** argv) {
                                 {"update_s_per_step", update / n},
                                 {"step_s", step / n},
                                 {"per_step", steps_j},
+                                {"probe_before", r.probe_before},
+                                {"probe_after", r.probe_after},
                                 {"peak_rss_mib", u.ru_maxrss / 1024.0},
                                 {"runtime", runtime},
                                 {"load1_at_start", load1}};

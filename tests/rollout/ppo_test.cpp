@@ -2,7 +2,9 @@
 // hand-computed reference formulas; at the first step the ratio is 1 and the KL 0; the mean reward rises on an easy
 // task (disabled: not reliable across seeds yet); a run stopped after step k and resumed reproduces the uninterrupted run; the run directory layout; the
 // config is strict and the shipped configs parse.
+#include <cmath>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -274,6 +276,158 @@ TEST(Ppo, ResumeAfterStopReproducesTheUninterruptedRunAndWritesTheRunLayout) {
   EXPECT_TRUE(eval_steps.count(c.max_steps)) << "the final policy's score";
 }
 
+TEST(Ppo, GroupAdvantageIsTheRewardToGoMinusTheOtherResponsesMeanScore) {
+  // Two contexts x 2 responses; row 1 is one token shorter (padding). Shaped rewards: a KL term on every token and
+  // the score on the last one, as shaped_rewards() makes them.
+  const torch::Tensor mask = t2({{1, 1, 1}, {1, 1, 0}, {1, 1, 1}, {1, 1, 1}});
+  const torch::Tensor scores = torch::tensor(std::vector<float>{1.0f, -0.5f, 0.2f, 0.2f});
+  const torch::Tensor kl = t2({{0.1f, 0.0f, 0.2f}, {0.0f, 0.3f, 9.f}, {0, 0, 0}, {0.1f, 0.1f, 0.1f}});
+  const torch::Tensor r = shaped_rewards(kl, scores, mask, 0.5);
+  const torch::Tensor a = group_advantages(r, scores, mask, 2, 1.0);
+  // Row 0: reward-to-go from token 0 = 1.0 - 0.5*(0.1+0.2) = 0.85, baseline = the other row's score -0.5.
+  EXPECT_NEAR(a[0][0].item<float>(), 0.85 + 0.5, 1e-6);
+  EXPECT_NEAR(a[0][1].item<float>(), (1.0 - 0.1) + 0.5, 1e-6);
+  EXPECT_NEAR(a[0][2].item<float>(), (1.0 - 0.1) + 0.5, 1e-6);
+  EXPECT_NEAR(a[1][0].item<float>(), (-0.5 - 0.15) - 1.0, 1e-6);
+  EXPECT_EQ(a[1][2].item<float>(), 0.f) << "padding has no advantage";
+  // A uniform group without KL has zero advantage everywhere.
+  EXPECT_NEAR(a[2][0].item<float>(), 0.0, 1e-6);
+  EXPECT_NEAR(a[3][2].item<float>(), 0.2 - 0.05 - 0.2, 1e-6);
+  // gamma discounts the reward-to-go.
+  const torch::Tensor ag = group_advantages(r, scores, mask, 2, 0.5);
+  EXPECT_NEAR(ag[0][0].item<float>(), -0.05 + 0.5 * 0.0 + 0.25 * (1.0 - 0.1) + 0.5, 1e-6);
+  EXPECT_THROW(group_advantages(r, scores, mask, 3, 1.0), Error) << "4 rows are not whole groups of 3";
+}
+
+TEST(Ppo, InformativeGroupsAreThoseWhoseScoresDiffer) {
+  const std::vector<bool> g = informative_groups({0.5, 0.5, 1.0, -0.5, 0.2, 0.2, 0.2, 0.2000001}, 2);
+  EXPECT_EQ(g, (std::vector<bool>{false, true, false, true}));
+  EXPECT_EQ(informative_groups({1, 1, 1, 1, 0, 1}, 3), (std::vector<bool>{false, true}));
+  EXPECT_THROW(informative_groups({1, 2, 3}, 2), Error);
+}
+
+TEST(Ppo, PairedComparisonGivesTheMeanDifferenceItsTIntervalAndTheSignTest) {
+  // Differences 0.1, 0.2, 0.3, -0.1, 0: mean 0.1, sd sqrt(0.025), t(0.975, 4) = 2.7764.
+  const PairedComparison c = paired_comparison({0.5, 0.5, 0.5, 0.5, 0.5}, {0.6, 0.7, 0.8, 0.4, 0.5});
+  EXPECT_EQ(c.n, 5);
+  EXPECT_NEAR(c.delta, 0.1, 1e-12);
+  EXPECT_NEAR(c.before, 0.5, 1e-12);
+  EXPECT_NEAR(c.after, 0.6, 1e-12);
+  EXPECT_NEAR(c.se, std::sqrt(0.025 / 5), 1e-12);
+  EXPECT_NEAR(c.hi - c.delta, 2.7764 * std::sqrt(0.025 / 5), 0.01 * std::sqrt(0.025 / 5));
+  EXPECT_NEAR(c.delta - c.lo, c.hi - c.delta, 1e-12);
+  EXPECT_EQ(c.improved, 3);
+  EXPECT_EQ(c.worsened, 1);
+  EXPECT_EQ(c.ties, 1);
+  EXPECT_NEAR(c.sign_p, 2.0 * (1 + 4) / 16, 1e-12);  // P(X <= 1 | X ~ B(4, 1/2)) doubled
+  // 10 of 10 rose: p = 2 / 1024; at 64 contexts t is within 0.001 of 1.9983.
+  std::vector<double> b(10, 0.0), a(10, 1.0);
+  EXPECT_NEAR(paired_comparison(b, a).sign_p, 2.0 / 1024, 1e-12);
+  std::vector<double> b64(64), a64(64);
+  for (int i = 0; i < 64; ++i) {
+    b64[i] = 0.5;
+    a64[i] = 0.5 + (i % 2 ? 0.1 : -0.05);
+  }
+  const PairedComparison c64 = paired_comparison(b64, a64);
+  EXPECT_NEAR((c64.hi - c64.delta) / c64.se, 1.9983, 0.001);
+  EXPECT_THROW(paired_comparison({1, 2}, {1}), Error);
+}
+
+TEST(Ppo, TheRewardProbeComparesFixedContextsBeforeAndAfterAndReusesAMatchingStartProbe) {
+  PpoConfig c = tiny_config();
+  c.max_steps = 1;
+  c.num_ppo_epochs = 1;
+  c.val_data.clear();
+  c.checkpoint_every = 0;
+  c.probe_contexts = 3;
+  c.probe_samples = 2;
+  const std::string dir = russ::testing::temp_dir("probe");
+  PpoOptions o = options(dir);
+  o.save_final = false;
+  const PpoResult r = train_ppo(c, o);
+  ASSERT_TRUE(file_exists(dir + "/probe-step-000000.json"));
+  ASSERT_TRUE(file_exists(dir + "/probe-step-000001.json"));
+  const auto p0 = nlohmann::json::parse(read_file(dir + "/probe-step-000000.json"));
+  ASSERT_EQ(p0["contexts"].size(), 3u);
+  for (const auto& ctx : p0["contexts"]) EXPECT_EQ(ctx["scores"].size(), 2u);
+  std::map<int, nlohmann::json> probe_lines;
+  nlohmann::json delta;
+  for (const auto& j : read_jsonl(dir + "/metrics.jsonl")) {
+    if (j.contains("probe/scores")) probe_lines[j["step"].get<int>()] = j;
+    if (j.contains("probe/delta")) delta = j;
+  }
+  ASSERT_TRUE(probe_lines.count(0) && probe_lines.count(1));
+  EXPECT_NEAR(probe_lines[0]["probe/scores"].get<double>(), p0["mean"].get<double>(), 1e-12);
+  EXPECT_NEAR(r.probe_before, p0["mean"].get<double>(), 1e-12);
+  ASSERT_FALSE(delta.is_null());
+  EXPECT_NEAR(delta["probe/delta"].get<double>(), r.probe_after - r.probe_before, 1e-9);
+  EXPECT_EQ(delta["probe/improved"].get<int>() + delta["probe/worsened"].get<int>() + delta["probe/ties"].get<int>(), 3);
+
+  // A second run of the same starting policy samples the same probe (fixed contexts and seeds) ...
+  const std::string again = russ::testing::temp_dir("probe_again");
+  PpoOptions o2 = options(again);
+  o2.save_final = false;
+  c.max_steps = 1;
+  train_ppo(c, o2);
+  EXPECT_EQ(nlohmann::json::parse(read_file(again + "/probe-step-000000.json")), p0);
+  // ... and a run directory that already holds it reuses it instead of sampling again; other settings do not.
+  const std::string reuse = russ::testing::temp_dir("probe_reuse");
+  fs::create_directories(reuse);
+  fs::copy_file(dir + "/probe-step-000000.json", reuse + "/probe-step-000000.json");
+  PpoOptions o_reuse = options(reuse);
+  o_reuse.save_final = false;
+  train_ppo(c, o_reuse);
+  bool reused = false;
+  for (const auto& j : read_jsonl(reuse + "/metrics.jsonl"))
+    if (j.contains("probe/scores") && j["step"].get<int>() == 0) reused = j.value("probe/reused", false);
+  EXPECT_TRUE(reused);
+  const std::string other = russ::testing::temp_dir("probe_other");
+  fs::create_directories(other);
+  fs::copy_file(dir + "/probe-step-000000.json", other + "/probe-step-000000.json");
+  c.probe_seed += 1;
+  PpoOptions o3 = options(other);
+  o3.save_final = false;
+  train_ppo(c, o3);
+  for (const auto& j : read_jsonl(other + "/metrics.jsonl"))
+    if (j.contains("probe/scores") && j["step"].get<int>() == 0) EXPECT_FALSE(j.value("probe/reused", false));
+}
+
+TEST(Ppo, GroupSamplingKeepsOnlyGroupsWhoseScoresDifferAndFillsTheBatchOverRounds) {
+  PpoConfig c = tiny_config();
+  c.policy_model = russ::testing::warm_policy();  // its answers differ: some groups are informative, some not
+  c.max_steps = 2;
+  c.num_ppo_epochs = 1;
+  c.val_data.clear();
+  c.checkpoint_every = 0;
+  c.samples_per_context = 2;
+  c.skip_uniform_groups = true;
+  c.max_sampling_rounds = 3;
+  c.advantage = "group";
+  c.max_new_tokens = 80;
+  c.max_think_chars = 40;
+  const std::string dir = russ::testing::temp_dir("groups");
+  PpoOptions o = options(dir);
+  o.save_final = false;
+  const PpoResult r = train_ppo(c, o);
+  ASSERT_EQ(r.steps, 2);
+  for (const auto& m : step_lines(dir + "/metrics.jsonl")) {
+    const int rounds = m["rollout/rounds"].get<int>(), groups = m["rollout/groups"].get<int>();
+    const int trained = m["rollout/trained_responses"].get<int>();
+    const int informative = static_cast<int>(std::lround(groups * (1.0 - m["rollout/uniform_group_frac"].get<double>())));
+    EXPECT_EQ(groups, rounds * c.batch_size / 2);
+    EXPECT_EQ(trained % 2, 0) << "whole groups";
+    if (informative == 0) {
+      EXPECT_EQ(rounds, c.max_sampling_rounds);
+      EXPECT_EQ(trained, c.batch_size) << "nothing informative: the last round as it is";
+    } else {
+      EXPECT_EQ(trained, std::min(c.batch_size, 2 * informative));
+      if (trained < c.batch_size) EXPECT_EQ(rounds, c.max_sampling_rounds) << "a short batch only after the last round";
+    }
+    EXPECT_TRUE(std::isfinite(m["loss/policy_avg"].get<double>()));
+    EXPECT_TRUE(m.contains("env/sampled_scores"));
+  }
+}
+
 TEST(Ppo, ResumeWithoutACheckpointIsAnError) {
   PpoOptions o = options(russ::testing::temp_dir("no_ckpt"));
   o.resume = true;
@@ -293,6 +447,13 @@ TEST(PpoConfig, UnknownKeysAndContradictionsAreRejected) {
   EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "batch_size": 1})"), Error);
   EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "lora": {"r": 8, "dropout": 0.1}})"), Error);
   EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "lora": {"rank": 8}})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "batch_size": 8, "samples_per_context": 3})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "skip_uniform_groups": true})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "advantage": "group"})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "advantage": "rloo"})"), Error);
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "probe_contexts": -1})"), Error);
+  EXPECT_NO_THROW(parse(R"({"policy_model": "m", "train_data": "t", "batch_size": 8, "samples_per_context": 4,
+                            "skip_uniform_groups": true, "advantage": "group", "probe_contexts": 64})"));
   const PpoConfig d = parse(R"({"policy_model": "m", "train_data": "t.jsonl"})");
   EXPECT_EQ(d.lora.r, 8);
   EXPECT_EQ(d.num_ppo_epochs, 4);

@@ -140,6 +140,27 @@ TEST(Rollout, ForwardRecomputesSamplerLogprobsAndTheReferenceEqualsThePolicyWhil
   EXPECT_TRUE(e->net->adapters_enabled());
 }
 
+TEST(Rollout, TheValueLossTrainsOnlyTheHeadUnlessItsGradientIsLetIntoThePolicy) {
+  auto e = make_env();
+  const auto ctx = load_step_contexts(ppo_fixture().train, {}, e->tok, 0);
+  const std::vector<StepContext> some(ctx.begin(), ctx.begin() + 3);
+  const std::vector<Sample> s = e->sampler->sample_steps(some, sampling());
+  const TokenBatch b = make_batch(s, {0, 1, 2}, e->net->config().vocab_size);
+  auto lora_grad = [&](bool into_policy) {
+    for (auto& p : e->net->parameters()) p.mutable_grad() = torch::Tensor();
+    for (auto& p : e->head->parameters()) p.mutable_grad() = torch::Tensor();
+    const ForwardOut f = forward_batch(e->net, &e->head, b, 1.0, false, false, into_policy);
+    (f.values - 1.0).pow(2).sum().backward();
+    double lora = 0;
+    for (const auto& p : e->net->lora_parameters())
+      if (p.grad().defined()) lora += p.grad().abs().sum().item<double>();
+    EXPECT_GT(e->head->summary->weight.grad().abs().sum().item<double>(), 0.0) << "the head always learns";
+    return lora;
+  };
+  EXPECT_EQ(lora_grad(false), 0.0) << "detached: the value loss leaves the adapter alone";
+  EXPECT_GT(lora_grad(true), 0.0) << "shared: the value loss reaches the adapter";
+}
+
 TEST(Rollout, EpisodeModeTakesTheExpertsCallAtEveryStateThePolicyReaches) {
   auto e = make_env();
   const Guideline* g = handbook().split("train").front();
