@@ -67,11 +67,12 @@ struct PpoConfig {
   double cliprange = 0.2;
   double cliprange_value = 0.2;
   double vf_coef = 0.1;
-  // true: the value loss's gradient also flows through the shared hidden states into the policy's LoRA (TRL's legacy
-  // AutoModelForCausalLMWithValueHead). false (default): the head reads them detached, so only the policy loss moves
-  // the adapter — measured on the default: with the shared gradient a fresh critic's loss (~0.5, vs a policy loss
-  // ~1e-3) drove the adapter and the sampled training reward fell (docs/notes/issue-7.md, Session 5).
-  bool value_grad_into_policy = false;
+  // true (default, the behaviour of sessions 1-4): the value loss's gradient also flows through the shared hidden
+  // states into the policy's LoRA (TRL's legacy AutoModelForCausalLMWithValueHead). false: the head reads them
+  // detached, so only the policy loss moves the adapter (a separate critic, as TRL's value model). On the default
+  // the detached run lost less sampled training reward (-0.043 vs -0.078, 5 group steps) but did not raise it, so the
+  // default stays as it was (docs/notes/issue-7.md, Session 5).
+  bool value_grad_into_policy = true;
   double entropy_coef = 0.0;        // TRL has no entropy bonus; entropy is tracked either way
   std::string kl_estimator = "k1";  // "k1": logp - ref; "k3": (r - 1) - log r with r = ref/p
   double kl_coef = 0.05;            // initial coefficient of the per-token KL penalty in the reward
