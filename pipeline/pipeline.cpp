@@ -58,6 +58,7 @@ void read_config(ConfigReader& r, PipelineConfig& c) {
   r.required("dataset", c.dataset);
   r.optional("base_model", c.base_model);
   r.optional("base_config", c.base_config);
+  r.optional("base_continue_config", c.base_continue_config);
   r.required("sft", c.sft);
   r.optional("ppo", c.ppo);
   r.section("eval", c.eval);
@@ -70,6 +71,10 @@ void read_config(ConfigReader& r, PipelineConfig& c) {
   must_exist("dataset", c.dataset);
   must_exist("base_model", c.base_model);
   must_exist("base_config", c.base_config);
+  must_exist("base_continue_config", c.base_continue_config);
+  if (!c.base_continue_config.empty() && c.base_config.empty())
+    r.error("base_continue_config", "base_continue_config continues a base trained from base_config",
+            "give base_config too, or drop base_continue_config and name the finished base as base_model");
   must_exist("sft", c.sft);
   must_exist("ppo", c.ppo);
   if (!c.base_model.empty() && !fs::exists(c.base_model + "/tokenizer.model"))
@@ -78,7 +83,7 @@ void read_config(ConfigReader& r, PipelineConfig& c) {
 
 json to_json(const PipelineConfig& c) {
   const EvalOptions& e = c.eval.run;
-  return {{"out", c.out},
+  json j = {{"out", c.out},
           {"dataset", c.dataset},
           {"base_model", c.base_model},
           {"base_config", c.base_config},
@@ -89,6 +94,8 @@ json to_json(const PipelineConfig& c) {
             {"success_seeds", e.success_seeds}, {"first_seed", e.first_seed}, {"max_episode_steps", e.max_episode_steps},
             {"max_new_tokens", c.eval.max_new_tokens}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
             {"workers", e.workers}, {"expert", c.eval.expert}}}};
+  if (!c.base_continue_config.empty()) j["base_continue_config"] = c.base_continue_config;  // absent before it existed
+  return j;
 }
 
 namespace {
@@ -133,7 +140,8 @@ void copy_dir(const std::string& from, const std::string& to) {
 json stage_file_hashes(const PipelineConfig& c) {
   json h = json::object();
   for (const auto& [key, path] : std::vector<std::pair<std::string, std::string>>{
-           {"dataset", c.dataset}, {"base_config", c.base_config}, {"sft", c.sft}, {"ppo", c.ppo}})
+           {"dataset", c.dataset}, {"base_config", c.base_config}, {"base_continue_config", c.base_continue_config},
+           {"sft", c.sft}, {"ppo", c.ppo}})
     if (!path.empty()) h[key] = rt::sha256_file(path);
   return h;
 }
@@ -233,10 +241,9 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
   });
 
   // 2. Base: the committed base copied in, or tokenizer + from-scratch training on the synthetic corpus.
-  const std::string base_model = run + "/base/model";
   stage("base", [&] {
     if (!cfg.base_model.empty()) {
-      copy_dir(cfg.base_model, base_model);
+      copy_dir(cfg.base_model, run + "/base/model");
       return json{{"from", fs::absolute(cfg.base_model).lexically_normal().string()}};
     }
     trainer::BaseConfig bc = load_config<trainer::BaseConfig>(cfg.base_config);
@@ -249,6 +256,24 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
     const trainer::TrainResult r = trainer::train_sft(sc, to);
     return json{{"from", "trained"}, {"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}};
   });
+  // 2b. Optionally a second base stage continuing the first (its tokenizer kept).
+  std::string base_model = run + "/base/model";
+  if (!cfg.base_continue_config.empty()) {
+    const std::string first = base_model;
+    base_model = run + "/base_continue/model";
+    stage("base_continue", [&] {
+      trainer::BaseConfig bc = load_config<trainer::BaseConfig>(cfg.base_continue_config);
+      bc.init_model = first;
+      bc.model_config.clear();
+      trainer::TrainOptions to;
+      to.out_dir = run + "/base_continue";
+      to.resume = has_checkpoint(to.out_dir) && file_exists(to.out_dir + "/sft.json");
+      const trainer::SftConfig sc = to.resume ? trainer::load_sft_config(to.out_dir + "/sft.json")
+                                              : trainer::prepare_base(bc, opt.handbook_dir, to.out_dir);
+      const trainer::TrainResult r = trainer::train_sft(sc, to);
+      return json{{"from", first}, {"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}};
+    });
+  }
 
   // 3. SFT with LoRA on the traces.
   trainer::SftConfig sft = trainer::load_sft_config(cfg.sft);

@@ -44,6 +44,9 @@ struct PipelineConfig {
   std::string dataset;      // DatasetConfig JSON
   std::string base_model;   // HF directory of a base russ built earlier (copied in); "" = train from base_config
   std::string base_config;  // BaseConfig JSON (used when base_model is "")
+  // Optional second base stage continuing the first (its init_model is set to RUN/base/model), e.g.
+  // configs/base_copy.json — the committed models/base is made this way. Only with base_config.
+  std::string base_continue_config;
   std::string sft;          // SftConfig JSON; base_model / train_data / val_data are filled in
   std::string ppo;          // PpoConfig JSON; policy_model / train_data / val_data are filled in; "" = no PPO
   EvalStageConfig eval;

@@ -177,6 +177,9 @@ TEST(Pipeline, BadConfigsNameTheField) {
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "colour": 1})").find("colour"), std::string::npos);
   EXPECT_NE(error_of("{" + ok + "}").find("exactly one of base_model and base_config"), std::string::npos);
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": "/nonexistent/base"})").find("does not exist"), std::string::npos);
+  EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "base_continue_config": ")" + t.sft + R"("})")
+                .find("continues a base trained from base_config"),
+            std::string::npos);
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"workers": 0}})").find("workers"),
             std::string::npos);
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"max_episode_steps": -1}})")

@@ -197,8 +197,8 @@ TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const BaseConfig b = load_config<BaseConfig>(configs + "/base.json");
   EXPECT_GT(b.train_episodes, 0);
   EXPECT_FALSE(b.train.contains("use_lora"));
-  const BaseConfig copy = load_config<BaseConfig>(configs + "/base_copy.json");  // continues models/base
-  EXPECT_EQ(copy.init_model, "models/base");
+  const BaseConfig copy = load_config<BaseConfig>(configs + "/base_copy.json");  // stage 2: continues stage 1
+  EXPECT_EQ(copy.init_model, "runs/base/model");
   EXPECT_TRUE(copy.model_config.empty());
 }
 
@@ -215,6 +215,36 @@ TEST(BaseConfig, NeedsExactlyOneOfModelConfigAndInitModel) {
   }
   write_file_atomic(dir + "/continue.json", R"({"init_model": "models/base"})");
   EXPECT_EQ(load_config<BaseConfig>(dir + "/continue.json").init_model, "models/base");
+}
+
+TEST(Base, ContinuingABaseKeepsItsTokenizerAndStartsFromItsWeights) {
+  const std::string out = temp_dir("base_continue");
+  BaseConfig b;
+  b.tasks.min_steps = 3;
+  b.tasks.max_steps = 3;
+  b.tasks.min_tools = 2;
+  b.tasks.max_tools = 2;
+  b.train_episodes = 3;
+  b.val_episodes = 0;
+  b.init_model = fixture().base;
+  b.train = {{"max_steps", 1}, {"max_seq_len", 1024}, {"lr", 1e-12}, {"weight_decay", 0.0}, {"warmup_steps", 0}, {"checkpoint_every", 0},
+             {"bf16_autocast", false}};
+  const SftConfig c = prepare_base(b, RUSS_DEFAULT_HANDBOOK, out);
+  EXPECT_EQ(c.base_model, fs::absolute(fixture().base).lexically_normal().string());
+  EXPECT_TRUE(c.init_config.empty());
+  EXPECT_FALSE(c.use_lora);
+  EXPECT_FALSE(fs::exists(out + "/tokenizer.model")) << "a continued base keeps its own tokenizer";
+  EXPECT_TRUE(fs::exists(out + "/synthetic_train.jsonl"));
+  TrainOptions o;
+  o.out_dir = out;
+  const TrainResult r = train_sft(c, o);
+  ASSERT_EQ(r.steps, 1);
+  // lr 1e-12: the saved model is the starting base (an Adam step moves a weight by about lr), same tokenizer file.
+  model::CausalLM before = model::load_pretrained(fixture().base), after = model::load_pretrained(r.model_dir);
+  const auto pa = before->named_parameters(), pb = after->named_parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (const auto& kv : pa) EXPECT_TRUE(torch::allclose(kv.value(), pb[kv.key()], 0.0, 1e-9)) << kv.key();
+  EXPECT_EQ(read_file(fixture().base + "/tokenizer.model"), read_file(r.model_dir + "/tokenizer.model"));
 }
 
 TEST(Schedule, WarmupThenCosineToTheFloor) {
