@@ -240,7 +240,17 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
     return json{{"episodes", rep.episodes}, {"train_records", rep.train_records}, {"val_records", rep.val_records}};
   });
 
-  // 2. Base: the committed base copied in, or tokenizer + from-scratch training on the synthetic corpus.
+  // 2. Base: the committed base copied in, or tokenizer + from-scratch training on the synthetic corpus,
+  //    optionally followed by a second stage continuing it (its tokenizer kept).
+  auto train_base = [&](const trainer::BaseConfig& bc, const std::string& out_dir, const std::string& from) {
+    trainer::TrainOptions to;
+    to.out_dir = out_dir;
+    to.resume = has_checkpoint(to.out_dir) && file_exists(to.out_dir + "/sft.json");
+    const trainer::SftConfig sc = to.resume ? trainer::load_sft_config(to.out_dir + "/sft.json")
+                                            : trainer::prepare_base(bc, opt.handbook_dir, to.out_dir);
+    const trainer::TrainResult r = trainer::train_sft(sc, to);
+    return json{{"from", from}, {"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}};
+  };
   stage("base", [&] {
     if (!cfg.base_model.empty()) {
       copy_dir(cfg.base_model, run + "/base/model");
@@ -248,15 +258,8 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
     }
     trainer::BaseConfig bc = load_config<trainer::BaseConfig>(cfg.base_config);
     bc.trace_data = data + "/train.jsonl";
-    trainer::TrainOptions to;
-    to.out_dir = run + "/base";
-    to.resume = has_checkpoint(to.out_dir) && file_exists(to.out_dir + "/sft.json");
-    const trainer::SftConfig sc = to.resume ? trainer::load_sft_config(to.out_dir + "/sft.json")
-                                            : trainer::prepare_base(bc, opt.handbook_dir, to.out_dir);
-    const trainer::TrainResult r = trainer::train_sft(sc, to);
-    return json{{"from", "trained"}, {"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}};
+    return train_base(bc, run + "/base", "trained");
   });
-  // 2b. Optionally a second base stage continuing the first (its tokenizer kept).
   std::string base_model = run + "/base/model";
   if (!cfg.base_continue_config.empty()) {
     const std::string first = base_model;
@@ -265,13 +268,7 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
       trainer::BaseConfig bc = load_config<trainer::BaseConfig>(cfg.base_continue_config);
       bc.init_model = first;
       bc.model_config.clear();
-      trainer::TrainOptions to;
-      to.out_dir = run + "/base_continue";
-      to.resume = has_checkpoint(to.out_dir) && file_exists(to.out_dir + "/sft.json");
-      const trainer::SftConfig sc = to.resume ? trainer::load_sft_config(to.out_dir + "/sft.json")
-                                              : trainer::prepare_base(bc, opt.handbook_dir, to.out_dir);
-      const trainer::TrainResult r = trainer::train_sft(sc, to);
-      return json{{"from", first}, {"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}};
+      return train_base(bc, run + "/base_continue", first);
     });
   }
 
