@@ -22,6 +22,7 @@ void register_eval(CLI::App& app) {
   static std::string model_dir, adapter, out, metrics, bundle_dir;
   static bool expert = false, unconstrained = false;
   static int max_new_tokens = ModelPolicyOptions{}.max_new_tokens;
+  static int max_think_chars = ModelPolicyOptions{}.max_think_chars;
   static EvalOptions opt;
   e->add_option("--model", model_dir, "HF model directory with tokenizer.model (e.g. runs/sft/model)");
   e->add_option("--bundle", bundle_dir, "Evaluate a bundle (russ export) as `russ run` runs it: its model, chat template, handbook and the run's eval limits")
@@ -41,6 +42,7 @@ void register_eval(CLI::App& app) {
   e->add_option("--workers", opt.workers, "parallel: episodes at once on forks; lockstep: groups on forks sharing --batch-size")->check(CLI::Range(1, 64));
   static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode (0 = the guideline's worst case: the longest walk its annotations allow)")->check(CLI::Range(0, 1000));
   static CLI::Option* tokens_opt = e->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
+  static CLI::Option* think_opt = e->add_option("--max-think-chars", max_think_chars, "Constrained decoding: think characters after which only </think> may follow (the call then fits the token budget)")->check(CLI::Range(0, 100000));
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");
   e->add_option("--out", out, "Output directory (eval.json, eval.md, steps.csv, episodes.jsonl, PNGs)")->required();
@@ -54,6 +56,7 @@ void register_eval(CLI::App& app) {
       mo.chat_template = b.chat_template;
       if (steps_opt->count() == 0) opt.max_episode_steps = b.eval_setting("max_episode_steps", opt.max_episode_steps);
       if (tokens_opt->count() == 0) max_new_tokens = b.eval_setting("max_new_tokens", max_new_tokens);
+      if (think_opt->count() == 0) max_think_chars = b.eval_setting("max_think_chars", max_think_chars);
     }
     const Handbook hb = Handbook::load(hb_dir);
     std::unique_ptr<rt::Policy> policy;
@@ -64,6 +67,7 @@ void register_eval(CLI::App& app) {
       if (model_dir.empty()) throw CLI::RequiredError("--model, --bundle or --expert");
       mo.constrained = !unconstrained;
       mo.max_new_tokens = max_new_tokens;
+      mo.max_think_chars = max_think_chars;
       mo.adapter_dir = adapter;
       auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
       model = m.get();
@@ -75,7 +79,7 @@ void register_eval(CLI::App& app) {
     nlohmann::json extra = {{"policy", policy->name()}, {"constrained", !unconstrained},
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
                                   {"first_seed", opt.first_seed}, {"max_episode_steps", opt.max_episode_steps},
-                                  {"max_new_tokens", max_new_tokens}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
+                                  {"max_new_tokens", max_new_tokens}, {"max_think_chars", max_think_chars}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
     if (model) extra["generation"] = model->generation_stats();
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();
@@ -88,16 +92,19 @@ void register_eval(CLI::App& app) {
   static std::string probe_model, probe_out, probe_base_config;
   static CopyProbeOptions probe;
   static int probe_tokens = ModelPolicyOptions{}.max_new_tokens;
+  static int probe_think = ModelPolicyOptions{}.max_think_chars;
   pr->add_option("--model", probe_model, "HF model directory with tokenizer.model")->required();
   pr->add_option("--episodes", probe.episodes, "Fresh synthetic tasks (one reference episode each)")->check(CLI::Range(1, 100000));
   pr->add_option("--seed", probe.seed, "Task stream seed (the base corpus uses configs/base.json's seed)");
   pr->add_option("--base-config", probe_base_config, "Take the task distribution from this base config's \"tasks\" (default: SyntheticTaskConfig defaults)");
   pr->add_option("--max-new-tokens", probe_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
+  pr->add_option("--max-think-chars", probe_think, "Think characters after which only </think> may follow")->check(CLI::Range(0, 100000));
   pr->add_option("--out", probe_out, "Output directory (probe.json, probe.md, responses.jsonl)")->required();
   pr->callback([] {
     if (!probe_base_config.empty()) probe.tasks = load_config<trainer::BaseConfig>(probe_base_config).tasks;
     ModelPolicyOptions mo;
     mo.max_new_tokens = probe_tokens;
+    mo.max_think_chars = probe_think;
     std::unique_ptr<ModelPolicy> policy;  // made for the first task (the generator's grammar needs a tool set)
     const model::ScopedBlasThreads blas(1);
     const CopyProbeResult r = run_copy_probe(probe, [&](const SyntheticTask& task, const std::vector<PromptInput>& prompts) {
@@ -105,7 +112,7 @@ void register_eval(CLI::App& app) {
       else policy->set_tools(task.tools_openai);
       return policy->respond_batch(prompts);
     });
-    write_copy_probe(r, probe, probe_out, {{"policy", policy->name()}, {"max_new_tokens", probe_tokens}, {"generation", policy->generation_stats()}});
+    write_copy_probe(r, probe, probe_out, {{"policy", policy->name()}, {"max_new_tokens", probe_tokens}, {"max_think_chars", probe_think}, {"generation", policy->generation_stats()}});
     std::cout << r.markdown();
   });
 

@@ -62,6 +62,7 @@ std::vector<model::Generation> ModelPolicy::generate(const std::vector<std::vect
   model::GenerationOptions go;
   go.max_new_tokens = opt_.max_new_tokens;
   go.constrained = opt_.constrained;
+  go.grammar.max_think_chars = opt_.max_think_chars;
   torch::NoGradGuard no_grad;
   const model::GenerationStats before = gen_->stats();
   const auto t0 = std::chrono::steady_clock::now();

@@ -23,6 +23,10 @@ namespace russ {
 struct ModelPolicyOptions {
   bool constrained = true;
   int max_new_tokens = 320;
+  // Constrained decoding: after this many characters of <think> text only "</think>" may follow, so the call
+  // always fits the token budget (a runaway rationale would otherwise end the step invalid at max_new_tokens).
+  // The expert traces' rationales are at most 293 characters (configs/dataset.json), so 320 never cuts one short.
+  int max_think_chars = 320;
   ChatTemplateConfig chat_template;  // must match the training data's template
   std::string adapter_dir;           // optional PEFT adapter on top of the model directory
 };

@@ -39,6 +39,7 @@ void read_config(ConfigReader& r, EvalStageConfig& c) {
   e.first_seed = static_cast<uint64_t>(first);
   r.optional("max_episode_steps", e.max_episode_steps);
   r.optional("max_new_tokens", c.max_new_tokens);
+  r.optional("max_think_chars", c.max_think_chars);
   r.optional("batch_size", e.batch_size);
   r.one_of("closed_loop", e.closed_loop, {"parallel", "lockstep"});
   r.optional("workers", e.workers);
@@ -49,6 +50,7 @@ void read_config(ConfigReader& r, EvalStageConfig& c) {
   if (e.success_seeds < 0) r.error("success_seeds", "success_seeds must be >= 0");
   if (e.max_episode_steps < 0) r.error("max_episode_steps", "max_episode_steps must be >= 0 (0 = each guideline's worst case)");
   if (c.max_new_tokens < 16) r.error("max_new_tokens", "max_new_tokens must be >= 16");
+  if (c.max_think_chars < 0) r.error("max_think_chars", "max_think_chars must be >= 0");
   if (e.batch_size < 1 || e.batch_size > 256) r.error("batch_size", "batch_size must be in [1, 256]");
 }
 
@@ -92,7 +94,7 @@ json to_json(const PipelineConfig& c) {
           {"eval",
            {{"split", e.split}, {"step_seeds", e.step_seeds}, {"max_steps_per_guideline", e.max_steps_per_guideline},
             {"success_seeds", e.success_seeds}, {"first_seed", e.first_seed}, {"max_episode_steps", e.max_episode_steps},
-            {"max_new_tokens", c.eval.max_new_tokens}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
+            {"max_new_tokens", c.eval.max_new_tokens}, {"max_think_chars", c.eval.max_think_chars}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
             {"workers", e.workers}, {"expert", c.eval.expert}}}};
   if (!c.base_continue_config.empty()) j["base_continue_config"] = c.base_continue_config;  // absent before it existed
   return j;
@@ -179,6 +181,7 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
   } else {
     ModelPolicyOptions mo;
     mo.max_new_tokens = ec.max_new_tokens;
+    mo.max_think_chars = ec.max_think_chars;
     mo.chat_template = tmpl;
     auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
     model = m.get();
@@ -188,7 +191,8 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
   const model::ScopedBlasThreads blas(1);  // see model/runtime.h
   const EvalRun run = evaluate_policy(hb, *policy, ec.run);
   const EvalOptions& eo = ec.run;
-  json extra = {{"policy", policy->name()}, {"constrained", true}, {"step_seeds", eo.step_seeds},
+  json extra = {{"policy", policy->name()}, {"constrained", true}, {"max_new_tokens", ec.max_new_tokens},
+                {"max_think_chars", ec.max_think_chars}, {"step_seeds", eo.step_seeds},
                 {"success_seeds", eo.success_seeds}, {"first_seed", eo.first_seed}, {"batch_size", eo.batch_size},
                 {"closed_loop", eo.closed_loop}, {"workers", eo.workers}, {"wall_s", seconds_since(t0)}};
   if (model) extra["generation"] = model->generation_stats();

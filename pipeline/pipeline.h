@@ -35,6 +35,7 @@ struct EvalStageConfig {
     return o;
   }();
   int max_new_tokens = 200;
+  int max_think_chars = 320;  // ModelPolicyOptions::max_think_chars (eval/model_policy.h)
   bool expert = true;  // also evaluate the expert (the ceiling)
 };
 void read_config(ConfigReader& r, EvalStageConfig& c);

@@ -12,6 +12,7 @@ std::unique_ptr<ModelPolicy> bundle_policy(const Bundle& b, const ToolCatalog& c
   mo.constrained = constrained;
   mo.max_new_tokens = max_new_tokens;
   mo.chat_template = b.chat_template;
+  mo.max_think_chars = b.eval_setting("max_think_chars", mo.max_think_chars);  // as the run's evaluation decoded
   return std::make_unique<ModelPolicy>(b.model_dir(), catalog.openai_tools(), mo);
 }
 

@@ -138,6 +138,30 @@ TEST(DeployModel, RunOnTheSimulatorHasEvalsClosedLoopOutcomeForTheSameSeed) {
   }
 }
 
+// A random model's rationale runs on until the token budget ends the step with no call; with the think cap only
+// "</think>" may follow after max_think_chars characters, so every response is a complete, valid call.
+TEST(DeployModel, TheThinkCapLeavesTheCallRoomInTheTokenBudget) {
+  const Bundle b = open_bundle(fixture().random_bundle);
+  const Handbook hb = Handbook::load(b.handbook_dir());
+  std::vector<PromptInput> prompts;
+  for (const Guideline* g : hb.split("heldout")) prompts.push_back({g->queries.front(), g->render(), {}});
+  auto respond = [&](int think_chars) {
+    ModelPolicyOptions mo;
+    mo.chat_template = b.chat_template;
+    mo.max_new_tokens = 160;
+    mo.max_think_chars = think_chars;
+    return ModelPolicy(b.model_dir(), hb.catalog.openai_tools(), mo).respond_batch(prompts);
+  };
+  int uncapped_valid = 0;
+  for (const std::string& r : respond(4000)) uncapped_valid += parse_response(r, &hb.catalog).valid();
+  EXPECT_LT(uncapped_valid, int(prompts.size()));  // the premise: without the cap the budget runs out
+  for (const std::string& r : respond(12)) {
+    const ParsedResponse p = parse_response(r, &hb.catalog);
+    EXPECT_TRUE(p.valid()) << r;
+    EXPECT_LE(r.find("</think>"), std::string("<think>").size() + 12) << r;
+  }
+}
+
 namespace {
 
 int run_russ(const std::string& args, std::string* output) {
