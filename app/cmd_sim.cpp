@@ -116,7 +116,7 @@ void cmd_coverage(const SimArgs& a) {
   const Handbook hb = Handbook::load(handbook_dir());
   rt::EpisodeOptions opt;
   opt.max_steps = a.max_steps;
-  const std::vector<const Guideline*> gs = hb.split(a.split);
+  const std::vector<const Guideline*> gs = a.guideline.empty() ? hb.split(a.split) : std::vector<const Guideline*>{&hb.get(a.guideline)};
   const int n = std::max(a.seeds, a.branch_seeds);
   // Every (guideline, seed) examination on `jobs` threads (one simulator and expert per episode, so the
   // outcomes do not depend on the thread count); only the summaries and branch sets are kept.
@@ -215,6 +215,7 @@ void register_sim(CLI::App& app) {
   cov->add_option("--seeds", a.seeds, "Seeds 0..N-1 for the success rate (default 20)");
   cov->add_option("--branch-seeds", a.branch_seeds, "Seeds 0..M-1 searched for branch coverage (default 100)");
   cov->add_option("--split", a.split, "train | heldout | all");
+  cov->add_option("--guideline", a.guideline, "Only this guideline (instead of --split)");
   cov->add_option("--first-seed", a.first_seed, "First seed (default 0)");
   cov->add_option("--max-steps", a.max_steps, "Step limit (default 0 = each guideline's worst-case length)");
   cov->add_option("--jobs", a.jobs, "Examinations run in parallel threads (default 1; results do not depend on it)");

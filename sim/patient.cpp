@@ -400,6 +400,12 @@ void Patient::add_obscuring_gas(Organ target, Position p, bool fixed) {
   shapes_.push_back({Ellipsoid::make(gc, radii, A), Tissue::Gas, Organ::Bowel, 35, 0.0, 0.0, true, fixed});
 }
 
+void Patient::empty_bladder() {
+  for (Shape& sh : shapes_)
+    if (sh.organ == Organ::Bladder)
+      sh.e = Ellipsoid::make(sh.e.center + Vec3(0, -0.02, -0.01), Vec3(0.012, 0.008, 0.005), sh.e.axes);
+}
+
 void Patient::remove_obscuring_gas() {
   shapes_.erase(std::remove_if(shapes_.begin(), shapes_.end(), [](const Shape& s) { return s.obscuring && !s.fixed; }),
                 shapes_.end());

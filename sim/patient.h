@@ -70,6 +70,9 @@ class Patient {
   // does not move away when the position changes (bone targets: air trapped under a dressing on the skin).
   void add_obscuring_gas(Organ target, Position p, bool fixed = false);
   void remove_obscuring_gas();
+  // The patient has just voided: the bladder collapses to a slit of about 2 mL behind the pubis, smaller in
+  // every plane than the 800 mm2 a visualised bladder needs (the genuinely empty bladder of the guideline).
+  void empty_bladder();
 
  private:
   uint64_t seed_ = 0;

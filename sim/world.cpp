@@ -40,6 +40,12 @@ World::World(uint64_t seed, Position initial, Organ target)
                             target == Organ::Appendix || target == Organ::Stomach || target == Organ::Spleen;
   const bool gas = exam_rng_.bernoulli(0.07);
   if (!hidden_ && bowel_window && gas) patient_.add_obscuring_gas(target, initial);
+  // An empty bladder (5 % of bladder examinations): the patient voided just before the scan (the
+  // post-void-residual request of the guideline, or no one asked them to come with a full bladder). Nothing
+  // brings it back within the examination, so the scan genuinely fails and the guideline's give-up is right.
+  // Drawn after the draws above (for every target) so that no earlier event changes.
+  empty_bladder_ = exam_rng_.bernoulli(0.05) && target == Organ::Bladder;
+  if (empty_bladder_) patient_.empty_bladder();
   // Start at a random phase of the breathing cycle.
   time_ = rng_.uniform(0, patient_.traits().resp_period_s);
 }

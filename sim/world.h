@@ -5,8 +5,9 @@
 // (seed, target) so that they are independent across guidelines: a restless patient who cannot keep still
 // even when asked (6 %; they fidget by a few millimetres), a patient who does not manage to turn face down at the first request (12 %), and
 // a target hidden for the whole examination by a fixed gas-filled loop or, over the spine, air trapped
-// under a dressing (1 %) — the examinations that genuinely fail — and bowel gas over targets seen through
-// bowel (7 %, cleared by a change of position).
+// under a dressing (1 %) or an empty bladder (5 % of bladder examinations: the patient has just voided) —
+// the examinations that genuinely fail — and bowel gas over targets seen through bowel (7 %, cleared by a
+// change of position).
 #pragma once
 
 #include <cstdint>
@@ -47,6 +48,7 @@ class World {
   bool arms_up() const { return arms_up_; }
   bool restless() const { return restless_; }
   bool target_hidden() const { return hidden_; }
+  bool bladder_empty() const { return empty_bladder_; }
 
   PatientReply instruct(Instruction ins, double duration_s);
   // Whether the patient moves during a sweep of `frames` frames: the frame index at which, or -1.
@@ -72,6 +74,7 @@ class World {
   bool restless_ = false;
   bool hidden_ = false;
   bool prone_refusal_ = false;
+  bool empty_bladder_ = false;
   int prone_requests_ = 0;
 };
 

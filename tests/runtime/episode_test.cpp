@@ -1,15 +1,17 @@
 // Agent loop and expert: the expert follows a guideline to success and logs one JSONL line per step; the
-// expert's decisions obey the README semantics (when/then/max); invalid calls and unparseable responses
-// become observations, never crashes.
+// expert's decisions obey the README semantics (when/then/max) and end in the give-up step when the organ
+// genuinely cannot be shown; invalid calls and unparseable responses become observations, never crashes.
 #include <gtest/gtest.h>
 
 #include <cstdlib>
 #include <fstream>
 #include <random>
+#include <set>
 
 #include "guidelines/handbook.h"
 #include "runtime/scan.h"
 #include "runtime/sim_backend.h"
+#include "sim/world.h"
 
 using namespace russ;
 using namespace russ::rt;
@@ -79,6 +81,22 @@ TEST(Episode, ExpertIsDeterministicPerSeed) {
   const ScanOutcome a = run_sim_scan(handbook(), g, 4), b = run_sim_scan(handbook(), g, 4);
   EXPECT_EQ(a.summary.at("tools"), b.summary.at("tools"));
   EXPECT_EQ(a.summary.at("branches"), b.summary.at("branches"));
+}
+
+TEST(Expert, SearchesBesideThePlanesAndGivesUpOnAnEmptyBladder) {
+  // The first seed whose bladder examination finds the bladder empty (the world's 5 % event): the runtime
+  // finds nothing, the refinement searches beside the planes, and the expert takes the give-up step
+  // (finish failed) instead of reporting success; ground truth agrees that nothing was visualised.
+  uint64_t seed = 0;
+  while (!sim::World(seed, sim::Position::Supine, sim::Organ::Bladder).bladder_empty()) ++seed;
+  const ScanOutcome o = run_sim_scan(handbook(), handbook().get("bladder_suprapubic"), seed);
+  EXPECT_FALSE(o.success.success);
+  EXPECT_EQ(o.summary.at("finish_status"), "failed");
+  std::set<std::string> keys;
+  for (const BranchEvent& b : o.branches) keys.insert(b.key());
+  EXPECT_TRUE(keys.count("refine.then.jump"));
+  EXPECT_TRUE(keys.count("done.when.skipped"));
+  EXPECT_FALSE(keys.count("done.when.applies"));
 }
 
 TEST(Expert, FollowsWhenAndThenWithMaxCounts) {

@@ -1,8 +1,10 @@
 // Tests of the virtual patient and scanner: every catalog landmark and organ exists with plausible
 // geometry, frames are deterministic per seed, bone and gas cast shadows, an uncoupled probe sees nothing,
-// breath hold moves the gallbladder caudally, the camera sees the body above the bed.
+// breath hold moves the gallbladder caudally, an empty bladder comes at its documented rate and cannot be
+// visualised, the camera sees the body above the bed.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "sim/rgbd.h"
@@ -132,6 +134,36 @@ TEST(World, BreathHoldMovesTheGallbladderCaudally) {
   EXPECT_GE(w.resp_shift(w.time()), 0.038);
   w.advance(60);
   EXPECT_FALSE(w.holding_breath(w.time()));
+}
+
+// Largest bladder section over transverse midline frames from just above the pubis to 9 cm above it.
+static double largest_bladder_section_mm2(const World& w) {
+  double best = 0;
+  for (double y = 0.0; y <= 0.09; y += 0.005)
+    best = std::max(best, organ_section(render_frame(w, probe_at(w, y, kPi, false), 5.0), Organ::Bladder).area_mm2);
+  return best;
+}
+
+TEST(World, TheBladderIsEmptyInFivePercentOfBladderExaminationsOnly) {
+  // The documented rate (world.h): 5 % of bladder examinations, drawn per (seed, target), never for another
+  // target. 2000 examinations: 100 expected, sigma 9.7.
+  int empty = 0, other = 0;
+  for (uint64_t s = 0; s < 2000; ++s) {
+    empty += World(s, Position::Supine, Organ::Bladder).bladder_empty();
+    if (s < 500) other += World(s, Position::Supine, Organ::Aorta).bladder_empty() + World(s, Position::Supine, Organ::Sacrum).bladder_empty();
+  }
+  EXPECT_GE(empty, 70);
+  EXPECT_LE(empty, 130);
+  EXPECT_EQ(other, 0);
+}
+
+TEST(World, AnEmptyBladderShowsNoSectionAVisualisedBladderNeeds) {
+  uint64_t seed = 0;
+  while (!World(seed, Position::Supine, Organ::Bladder).bladder_empty()) ++seed;
+  const World empty(seed, Position::Supine, Organ::Bladder);
+  const World full(seed, Position::Supine, Organ::Liver);  // the same patient in another examination
+  EXPECT_LT(largest_bladder_section_mm2(empty), visibility_min_area_mm2(Organ::Bladder) / 2);
+  EXPECT_GT(largest_bladder_section_mm2(full), 2 * visibility_min_area_mm2(Organ::Bladder));
 }
 
 TEST(Rgbd, CameraSeesTheBodyAboveTheBed) {
