@@ -90,6 +90,12 @@ torch::Tensor group_advantages(const torch::Tensor& rewards, const torch::Tensor
   return (torch::stack(to_go, 1) - others.reshape({N, 1})) * mask;
 }
 
+torch::Tensor policy_loss_weights(const torch::Tensor& choice, const std::string& aggregation, int64_t rows, double tokens) {
+  if (aggregation == "token_mean") return choice / tokens;
+  if (aggregation == "sequence_mean") return choice / (choice.sum(1, true).clamp_min(1.0) * static_cast<double>(rows));
+  fail("unknown loss aggregation '" + aggregation + "'", "use token_mean or sequence_mean");
+}
+
 std::vector<bool> informative_groups(const std::vector<double>& scores, int group) {
   if (group < 1 || scores.size() % static_cast<size_t>(group) != 0) fail("informative_groups: scores are not whole groups");
   std::vector<bool> out(scores.size() / static_cast<size_t>(group), false);
@@ -417,6 +423,40 @@ void check_finite(double x, const std::string& what, int step) {
          "lower lr / value_lr, keep grad_clip on, or resume from the last checkpoint");
 }
 
+// The update direction check (PpoConfig::log_update_direction): how the summed log-probability of each response's
+// chosen tokens moved in the update (new − old, both under the update's kernels), averaged separately over the
+// responses whose mean advantage over those tokens was positive and negative.
+json update_direction(Policy& p, const std::vector<Sample>& samples, const Experience& ex, const PpoConfig& cfg) {
+  torch::AutoGradMode same_kernels_as_training(true);  // as rollout::score_samples: the old log-probs' kernels
+  double pos = 0, neg = 0;
+  int n_pos = 0, n_neg = 0;
+  const size_t step = static_cast<size_t>(std::max(1, cfg.micro_batch));
+  for (size_t start = 0; start < samples.size(); start += step) {
+    std::vector<size_t> rows;
+    for (size_t i = start; i < std::min(samples.size(), start + step); ++i) rows.push_back(i);
+    const rollout::TokenBatch b = rollout::make_batch(samples, rows, p.net->config().vocab_size);
+    const rollout::ForwardOut f = rollout::forward_batch(p.net, nullptr, b, cfg.temperature, cfg.bf16_autocast, false);
+    const torch::Tensor idx = torch::tensor(std::vector<int64_t>(rows.begin(), rows.end()));
+    const int64_t T = b.mask.size(1);
+    auto take = [&](const torch::Tensor& x) { return x.index_select(0, idx).narrow(1, 0, T); };
+    const torch::Tensor choice = take(ex.choice);
+    const torch::Tensor d = ((f.logprobs.detach() - take(ex.logprobs)) * choice).sum(1);
+    const torch::Tensor a = (take(ex.advantages) * choice).sum(1) / choice.sum(1).clamp_min(1.0);
+    for (int64_t k = 0; k < static_cast<int64_t>(rows.size()); ++k) {
+      const double ak = a[k].item<double>(), dk = d[k].item<double>();
+      if (ak > 0) {
+        pos += dk;
+        ++n_pos;
+      } else if (ak < 0) {
+        neg += dk;
+        ++n_neg;
+      }
+    }
+  }
+  return {{"update/dlogp_pos", n_pos ? pos / n_pos : 0.0}, {"update/dlogp_neg", n_neg ? neg / n_neg : 0.0},
+          {"update/n_pos", n_pos}, {"update/n_neg", n_neg}};
+}
+
 }  // namespace
 
 PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
@@ -630,12 +670,20 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
           const torch::Tensor vf1 = (f.values - ret).pow(2), vf2 = (v_clip - ret).pow(2);
           const torch::Tensor vf_sum = 0.5 * (torch::max(vf1, vf2) * mask).sum();
           const torch::Tensor ent_choice = (f.entropy * choice).sum();
-          // Policy terms average over the chosen tokens, the value loss over every response token.
-          const torch::Tensor loss = (pg_sum - cfg.entropy_coef * ent_choice) / mb_choice + cfg.vf_coef * vf_sum / mb_tokens;
+          // Policy terms average over the chosen tokens (token_mean) or over each response's chosen tokens and then
+          // the minibatch's responses (sequence_mean); the value loss over every response token.
+          torch::Tensor pg_loss;
+          if (cfg.loss_aggregation == "sequence_mean") {
+            const torch::Tensor w = policy_loss_weights(choice, cfg.loss_aggregation, static_cast<int64_t>(rows.size()), mb_choice);
+            pg_loss = ((torch::max(pg1, pg2) - cfg.entropy_coef * f.entropy) * w).sum();
+          } else {
+            pg_loss = (pg_sum - cfg.entropy_coef * ent_choice) / mb_choice;
+          }
+          const torch::Tensor loss = pg_loss + cfg.vf_coef * vf_sum / mb_tokens;
           check_finite(loss.item<double>(), "the PPO loss", st.step + 1);
           loss.backward();
           torch::NoGradGuard no_grad;
-          mb_pg += pg_sum.item<double>();
+          mb_pg += cfg.loss_aggregation == "sequence_mean" ? pg_loss.item<double>() * mb_choice : pg_sum.item<double>();
           mb_vf += vf_sum.item<double>();
           us.clipfrac += ((pg2 > pg1).to(torch::kFloat32) * choice).sum().item<double>();
           us.vf_clipfrac += ((vf2 > vf1).to(torch::kFloat32) * mask).sum().item<double>();
@@ -655,6 +703,7 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
       }
     }
     const double t_update = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_upd0).count();
+    const json direction = cfg.log_update_direction ? update_direction(policy, samples, ex, cfg) : json::object();
 
     // 5. KL controller on the rollout's sequence KL (TRL's objective/kl).
     torch::NoGradGuard no_grad;
@@ -719,6 +768,7 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
                 {"time/update", t_update},
                 {"time/step", step_s},
                 {"elapsed_s", elapsed()}};
+      m.update(direction);
       if (cfg.mode == "episode")
         m.update({{"env/episodes", ep_stats.episodes}, {"env/successes", ep_stats.successes}, {"env/aborted", ep_stats.aborted},
                   {"env/mean_steps", ep_stats.mean_steps}});

@@ -75,6 +75,11 @@ std::pair<torch::Tensor, torch::Tensor> gae(const torch::Tensor& rewards, const 
 // context; A_t = Σ_{k>=t} γ^{k-t} r_k − (sum of the other rows' scores in the group) / (group − 1); 0 on padding.
 torch::Tensor group_advantages(const torch::Tensor& rewards, const torch::Tensor& scores, const torch::Tensor& mask,
                                int group, double gamma);
+// Weight of each token's policy-loss term in a minibatch of `rows` responses with `tokens` chosen tokens in all
+// (PpoConfig::loss_aggregation): token_mean = choice / tokens (every chosen token of the minibatch counts the same);
+// sequence_mean = choice / (the row's chosen tokens · rows) (every response counts the same, whatever its length).
+// choice is [rows', T] for the rows of one micro-batch; the weights of a whole minibatch sum to 1 either way.
+torch::Tensor policy_loss_weights(const torch::Tensor& choice, const std::string& aggregation, int64_t rows, double tokens);
 // For rows in groups of `group` consecutive scores: true for each group whose scores are not all equal.
 std::vector<bool> informative_groups(const std::vector<double>& scores, int group);
 

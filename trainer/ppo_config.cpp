@@ -51,6 +51,7 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("cliprange_value", c.cliprange_value);
   r.optional("vf_coef", c.vf_coef);
   r.optional("value_grad_into_policy", c.value_grad_into_policy);
+  r.one_of("loss_aggregation", c.loss_aggregation, {"token_mean", "sequence_mean"});
   r.optional("entropy_coef", c.entropy_coef);
   r.one_of("kl_estimator", c.kl_estimator, {"k1", "k3"});
   r.optional("kl_coef", c.kl_coef);
@@ -74,6 +75,7 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("seed", seed);
   c.seed = static_cast<uint64_t>(seed);
   r.optional("log_every", c.log_every);
+  r.optional("log_update_direction", c.log_update_direction);
   r.optional("eval_every", c.eval_every);
   r.optional("eval_contexts", c.eval_contexts);
   r.optional("checkpoint_every", c.checkpoint_every);
@@ -165,6 +167,7 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"cliprange_value", c.cliprange_value},
           {"vf_coef", c.vf_coef},
           {"value_grad_into_policy", c.value_grad_into_policy},
+          {"loss_aggregation", c.loss_aggregation},
           {"entropy_coef", c.entropy_coef},
           {"kl_estimator", c.kl_estimator},
           {"kl_coef", c.kl_coef},
@@ -186,6 +189,7 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"bf16_autocast", c.bf16_autocast},
           {"seed", static_cast<int64_t>(c.seed)},
           {"log_every", c.log_every},
+          {"log_update_direction", c.log_update_direction},
           {"eval_every", c.eval_every},
           {"eval_contexts", c.eval_contexts},
           {"checkpoint_every", c.checkpoint_every},

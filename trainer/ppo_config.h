@@ -73,6 +73,10 @@ struct PpoConfig {
   // the detached run lost less sampled training reward (-0.043 vs -0.078, 5 group steps) but did not raise it, so the
   // default stays as it was (docs/notes/issue-7.md, Session 5).
   bool value_grad_into_policy = true;
+  // How the policy loss (and entropy bonus) of a minibatch is averaged: "token_mean" (TRL / verl default) over all its
+  // chosen tokens, so long responses weigh more; "sequence_mean" over each response's chosen tokens first, then over
+  // the responses (verl's seq-mean-token-mean), so every response's advantage counts once.
+  std::string loss_aggregation = "token_mean";
   double entropy_coef = 0.0;        // TRL has no entropy bonus; entropy is tracked either way
   std::string kl_estimator = "k1";  // "k1": logp - ref; "k3": (r - 1) - log r with r = ref/p
   double kl_coef = 0.05;            // initial coefficient of the per-token KL penalty in the reward
@@ -101,6 +105,11 @@ struct PpoConfig {
 
   // Bookkeeping.
   int log_every = 1;
+  // Update direction check: after each step's update, one more forward pass over the step's responses logs how the
+  // summed log-probability of the tokens the policy chose moved, separately for the responses whose mean advantage
+  // was positive and negative (update/dlogp_pos, update/dlogp_neg, update/n_pos, update/n_neg): the first should
+  // rise and the second fall. Costs one policy forward pass per step; off by default.
+  bool log_update_direction = false;
   int eval_every = 0;               // 0 = only at the start and the end (when val_data is given)
   int eval_contexts = 32;           // validation contexts scored per evaluation
   int checkpoint_every = 10;        // 0 = only at the end

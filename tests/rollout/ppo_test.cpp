@@ -299,6 +299,19 @@ TEST(Ppo, GroupAdvantageIsTheRewardToGoMinusTheOtherResponsesMeanScore) {
   EXPECT_THROW(group_advantages(r, scores, mask, 3, 1.0), Error) << "4 rows are not whole groups of 3";
 }
 
+TEST(Ppo, SequenceMeanWeighsEveryResponseOnceAndTokenMeanEveryToken) {
+  // Two responses of 2 and 4 chosen tokens (one forced token in the second, padding after the first).
+  const torch::Tensor choice = t2({{1, 1, 0, 0, 0}, {1, 0, 1, 1, 1}});
+  const torch::Tensor tok = policy_loss_weights(choice, "token_mean", 2, 6.0);
+  const torch::Tensor seq = policy_loss_weights(choice, "sequence_mean", 2, 6.0);
+  EXPECT_TRUE(torch::allclose(tok, t2({{1.f / 6, 1.f / 6, 0, 0, 0}, {1.f / 6, 0, 1.f / 6, 1.f / 6, 1.f / 6}})));
+  EXPECT_TRUE(torch::allclose(seq, t2({{0.25f, 0.25f, 0, 0, 0}, {0.125f, 0, 0.125f, 0.125f, 0.125f}})));
+  EXPECT_NEAR(seq.sum().item<double>(), 1.0, 1e-6);
+  // Split over micro-batches of one row each, the weights still sum to 1 over the minibatch of 2.
+  EXPECT_NEAR(policy_loss_weights(choice.narrow(0, 1, 1), "sequence_mean", 2, 6.0).sum().item<double>(), 0.5, 1e-6);
+  EXPECT_THROW(policy_loss_weights(choice, "seq-mean", 2, 6.0), Error);
+}
+
 TEST(Ppo, InformativeGroupsAreThoseWhoseScoresDiffer) {
   const std::vector<bool> g = informative_groups({0.5, 0.5, 1.0, -0.5, 0.2, 0.2, 0.2, 0.2000001}, 2);
   EXPECT_EQ(g, (std::vector<bool>{false, true, false, true}));
@@ -428,6 +441,43 @@ TEST(Ppo, GroupSamplingKeepsOnlyGroupsWhoseScoresDifferAndFillsTheBatchOverRound
   }
 }
 
+// The update direction check on a fixed batch: after the PPO epochs over one step's responses, the responses with a
+// positive advantage are more likely under the policy than when they were sampled and those with a negative one
+// less likely (update/dlogp_pos > 0 > update/dlogp_neg). Group advantage, so each response's advantage has one sign.
+TEST(Ppo, AnUpdateRaisesTheLogProbabilityOfPositiveAdvantageResponsesAndLowersTheOthers) {
+  PpoConfig c = tiny_config();
+  c.policy_model = russ::testing::warm_policy();  // its answers differ within a group
+  c.max_steps = 2;
+  c.batch_size = 16;
+  c.generation_batch = 16;
+  c.micro_batch = 8;
+  c.num_ppo_epochs = 2;
+  c.num_mini_batches = 1;
+  c.lr = 5e-3;
+  c.val_data.clear();
+  c.checkpoint_every = 0;
+  c.samples_per_context = 4;
+  c.advantage = "group";
+  c.max_new_tokens = 80;
+  c.max_think_chars = 40;
+  c.log_update_direction = true;
+  const std::string dir = russ::testing::temp_dir("direction");
+  PpoOptions o = options(dir);
+  o.save_final = false;
+  train_ppo(c, o);
+  const auto lines = step_lines(dir + "/metrics.jsonl");
+  ASSERT_EQ(lines.size(), 2u);
+  int checked = 0;
+  for (const auto& m : lines) {
+    ASSERT_TRUE(m.contains("update/dlogp_pos"));
+    if (m["update/n_pos"].get<int>() == 0 || m["update/n_neg"].get<int>() == 0) continue;
+    ++checked;
+    EXPECT_GT(m["update/dlogp_pos"].get<double>(), 0.0) << m.dump();
+    EXPECT_LT(m["update/dlogp_neg"].get<double>(), 0.0) << m.dump();
+  }
+  EXPECT_GT(checked, 0) << "no step had responses of both signs";
+}
+
 TEST(Ppo, ResumeWithoutACheckpointIsAnError) {
   PpoOptions o = options(russ::testing::temp_dir("no_ckpt"));
   o.resume = true;
@@ -453,7 +503,9 @@ TEST(PpoConfig, UnknownKeysAndContradictionsAreRejected) {
   EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "advantage": "rloo"})"), Error);
   EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "probe_contexts": -1})"), Error);
   EXPECT_NO_THROW(parse(R"({"policy_model": "m", "train_data": "t", "batch_size": 8, "samples_per_context": 4,
-                            "skip_uniform_groups": true, "advantage": "group", "probe_contexts": 64})"));
+                            "skip_uniform_groups": true, "advantage": "group", "probe_contexts": 64,
+                            "log_update_direction": true, "loss_aggregation": "sequence_mean"})"));
+  EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "loss_aggregation": "token_sum"})"), Error);
   const PpoConfig d = parse(R"({"policy_model": "m", "train_data": "t.jsonl"})");
   EXPECT_EQ(d.lora.r, 8);
   EXPECT_EQ(d.num_ppo_epochs, 4);
