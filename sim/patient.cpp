@@ -311,9 +311,11 @@ Patient Patient::generate(uint64_t seed) {
     tube({c - ax * 0.05 + Vec3(0, 0, -0.014), c + ax * 0.06 + Vec3(0, 0, -0.014)}, 0.004, Tissue::Blood,
          Organ::SplenicVein, 19, 0.5);
   }
-  // --- Stomach antrum (target-shaped: hypoechoic wall, echogenic content) below the left lobe.
+  // --- Stomach antrum (target-shaped: hypoechoic wall, echogenic content) below the left lobe, in the
+  // epigastrium across the midline, its pyloric end 2-3 cm right of it (the antrum is imaged in a sagittal
+  // to right-parasagittal epigastric plane; it used to lie 3 cm left, beside every such plane).
   {
-    const Vec3 c(0.03, lvl("T10") - 0.07, b - fat - 0.04);
+    const Vec3 c(0.005, lvl("T10") - 0.07, b - fat - 0.04);
     const Mat3 A = axis_angle(Vec3::UnitZ(), 0.35);
     add(Ellipsoid::make(c, Vec3(0.038, 0.018, 0.016), A), Tissue::GutWall, Organ::Stomach, 17, 0.6);
     add(Ellipsoid::make(c, Vec3(0.032, 0.012, 0.010), A), Tissue::GutContent, Organ::Bowel, 18, 0.6);

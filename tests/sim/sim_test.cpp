@@ -70,6 +70,21 @@ TEST(Patient, EveryCatalogOrganExistsWithRealisticDepth) {
   EXPECT_LT(kr.y(), kl.y() + 0.02);
 }
 
+TEST(Patient, TheGastricAntrumLiesInTheEpigastriumAcrossTheMidline) {
+  // The antrum is imaged in a sagittal to right-parasagittal epigastric plane: its centre lies within 1.5 cm
+  // of the midline and it reaches right of the midline (x is the patient's left), anterior to the aorta.
+  for (uint64_t seed = 0; seed < 8; ++seed) {
+    const Patient P = Patient::generate(seed);
+    const Vec3 c = P.organ_center(Organ::Stomach);
+    EXPECT_LT(std::abs(c.x()), 0.015) << seed;
+    EXPECT_GT(c.z(), P.organ_center(Organ::Aorta).z()) << seed;
+    bool crosses = false;
+    for (const Shape& sh : P.shapes())
+      if (sh.organ == Organ::Stomach) crosses |= sh.e.contains(Vec3(-0.015, sh.e.center.y(), sh.e.center.z()));
+    EXPECT_TRUE(crosses) << seed;
+  }
+}
+
 TEST(Patient, SameSeedSamePatientDifferentSeedDifferentPatient) {
   const Patient a = Patient::generate(11), b = Patient::generate(11), c = Patient::generate(12);
   EXPECT_EQ(a.torso().a, b.torso().a);
