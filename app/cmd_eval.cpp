@@ -12,17 +12,32 @@
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
+#include "common/text.h"
 #include "runtime/expert.h"
 #include "trainer/base.h"
 
 namespace russ::app {
 
+namespace {
+// --context-enums: "default", "names", "none" or a comma-separated list of argument names.
+std::vector<std::string> parse_context_enums(const std::string& v) {
+  if (v == "default") return ModelPolicyOptions::default_context_enum_keys();
+  if (v == "names") return ModelPolicyOptions::name_context_enum_keys();
+  if (v == "none" || v.empty()) return {};
+  std::vector<std::string> keys;
+  for (const std::string& k : text::split(v, ','))
+    if (!text::trim(k).empty()) keys.push_back(text::trim(k));
+  return keys;
+}
+}  // namespace
+
 void register_eval(CLI::App& app) {
   auto* e = app.add_subcommand("eval", "Step-wise accuracy, closed-loop success and validity of a model (or the expert) on a split");
   static std::string model_dir, adapter, out, metrics, bundle_dir;
-  static bool expert = false, unconstrained = false;
+  static bool expert = false, unconstrained = false, any_key_order = false;
   static int max_new_tokens = ModelPolicyOptions{}.max_new_tokens;
   static int max_think_chars = ModelPolicyOptions{}.max_think_chars;
+  static std::string context_enums = "default";
   static EvalOptions opt;
   e->add_option("--model", model_dir, "HF model directory with tokenizer.model (e.g. runs/sft/model)");
   e->add_option("--bundle", bundle_dir, "Evaluate a bundle (russ export) as `russ run` runs it: its model, chat template, handbook and the run's eval limits")
@@ -43,6 +58,9 @@ void register_eval(CLI::App& app) {
   static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode (0 = the guideline's worst case: the longest walk its annotations allow)")->check(CLI::Range(0, 1000));
   static CLI::Option* tokens_opt = e->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
   static CLI::Option* think_opt = e->add_option("--max-think-chars", max_think_chars, "Constrained decoding: think characters after which only </think> may follow (the call then fits the token budget)")->check(CLI::Range(0, 100000));
+  e->add_option("--context-enums", context_enums, "Constrained decoding: arguments that take only values the guideline states — default (" +
+                text::join(ModelPolicyOptions::default_context_enum_keys(), ",") + "), names (the string ones), none, or a comma-separated list");
+  e->add_flag("--any-key-order", any_key_order, "Constrained decoding: let the arguments' keys come in any order (default: sorted, as the training targets)");
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");
   e->add_option("--out", out, "Output directory (eval.json, eval.md, steps.csv, episodes.jsonl, PNGs)")->required();
@@ -68,6 +86,8 @@ void register_eval(CLI::App& app) {
       mo.constrained = !unconstrained;
       mo.max_new_tokens = max_new_tokens;
       mo.max_think_chars = max_think_chars;
+      mo.context_enum_keys = parse_context_enums(context_enums);
+      mo.sorted_keys = !any_key_order;
       mo.adapter_dir = adapter;
       auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
       model = m.get();
@@ -80,6 +100,7 @@ void register_eval(CLI::App& app) {
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
                                   {"first_seed", opt.first_seed}, {"max_episode_steps", opt.max_episode_steps},
                                   {"max_new_tokens", max_new_tokens}, {"max_think_chars", max_think_chars}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
+    if (model) extra["context_enum_keys"] = mo.context_enum_keys, extra["sorted_keys"] = mo.sorted_keys;
     if (model) extra["generation"] = model->generation_stats();
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();

@@ -128,4 +128,34 @@ std::string fmt_num(double v, int digits) {
   return buf;
 }
 
+namespace {
+bool word_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
+}  // namespace
+
+bool contains_whole_word(const std::string& hay, const std::string& needle, bool number) {
+  size_t pos = 0;
+  while (!needle.empty() && (pos = hay.find(needle, pos)) != std::string::npos) {
+    const size_t e = pos + needle.size();
+    bool left_ok = pos == 0 || !word_char(hay[pos - 1]);
+    bool right_ok = e >= hay.size() || !word_char(hay[e]);
+    if (number) {
+      left_ok = left_ok && (pos == 0 || hay[pos - 1] != '.');
+      right_ok = right_ok && !(e + 1 < hay.size() && hay[e] == '.' && std::isdigit(static_cast<unsigned char>(hay[e + 1])));
+    }
+    if (left_ok && right_ok) return true;
+    pos = e;
+  }
+  return false;
+}
+
+bool names_identifier(const std::string& text, const std::string& value) {
+  const std::string t = lower(text), v = lower(value);
+  std::string spaced = v;
+  for (auto& c : spaced)
+    if (c == '_') c = ' ';
+  return contains_whole_word(t, v) || contains_whole_word(t, spaced);
+}
+
+bool states_number(const std::string& text, double value) { return contains_whole_word(text, fmt_num(value), true); }
+
 }  // namespace russ::text

@@ -22,6 +22,14 @@ std::string closest(const std::string& word, const std::vector<std::string>& can
 std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates);
 // Lower-cased alphanumeric word tokens ("T12-L5 level" -> "t12", "l5", "level").
 std::vector<std::string> words(const std::string& s);
+// Is `needle` in `hay` with no word character (letter, digit, '_') touching either end? With `number`, a number
+// inside a decimal does not count either ("5" is not in "2.5" or "5.5").
+bool contains_whole_word(const std::string& hay, const std::string& needle, bool number = false);
+// Does `text` name the identifier `value`, as itself or as its words ("portal_vein" / "Portal vein"),
+// case-insensitively and as whole words ("right" is not named by "right_12th_rib_tip")?
+bool names_identifier(const std::string& text, const std::string& value);
+// Does `text` state the number `value` (fmt_num's form, as a whole word: 5 is not stated by "L5")?
+bool states_number(const std::string& text, double value);
 // Formats a double compactly: integers without a fraction, others with up to `digits` significant digits.
 std::string fmt_num(double v, int digits = 6);
 

@@ -192,6 +192,8 @@ EpisodeResult closed_loop_episode(const Handbook& hb, const Guideline& g, uint64
     e.success = out.success.success;
     e.steps = out.episode.history.steps.size();
     e.failure = out.success.failure;
+    e.visualized = out.success.visualized;
+    e.missing_steps = out.success.missing_steps;
     for (const rt::StepRecord& st : out.episode.history.steps) e.tools.push_back(st.call ? st.call->name : "<unparsed>");
   } catch (const Error& err) {
     e.success = false;
@@ -389,7 +391,8 @@ void write_eval_outputs(const EvalRun& run, const std::string& out_dir, const st
   std::string eps;
   for (const auto& e : run.episodes)
     eps += nlohmann::json{{"guideline", e.guideline}, {"seed", e.seed}, {"success", e.success}, {"steps", e.steps},
-                          {"failure", e.failure}, {"tools", e.tools}}.dump() + "\n";
+                          {"failure", e.failure}, {"visualized", e.visualized}, {"missing_steps", e.missing_steps},
+                          {"tools", e.tools}}.dump() + "\n";
   write_file_atomic(out_dir + "/episodes.jsonl", eps);
   if (!run.summary.confusion.empty())
     write_confusion_png(out_dir + "/confusion.png", "tool confusion (" + run.summary.split + ")", run.summary.confusion);

@@ -105,6 +105,8 @@ EvalSummary summarize(const std::string& split, const std::vector<StepResult>& s
   for (const auto& e : episodes) {
     ++s.success.n;
     s.success.k += e.success;
+    ++s.visualized.n;
+    s.visualized.k += e.visualized;
     ++s.success_by_guideline[e.guideline].n;
     s.success_by_guideline[e.guideline].k += e.success;
   }
@@ -129,9 +131,11 @@ json EvalSummary::to_json() const {
           {"validity", validity.value()},
           {"n_steps", step_accuracy.n},
           {"n_episodes", success.n},
+          {"visualized_rate", visualized.value()},
           {"intervals", {{"step_accuracy", {step_accuracy.ci().lo, step_accuracy.ci().hi}},
                          {"success_rate", {success.ci().lo, success.ci().hi}},
                          {"validity", {validity.ci().lo, validity.ci().hi}},
+                         {"visualized_rate", {visualized.ci().lo, visualized.ci().hi}},
                          {"method", "Wilson score, 95%"},
                          {"step_accuracy_by_episode", {step_accuracy_by_episode_ci.lo, step_accuracy_by_episode_ci.hi}},
                          {"step_accuracy_by_episode_method", "percentile bootstrap over episodes (steps of one episode share its history), 95%, 4000 resamples"}}},
@@ -160,6 +164,7 @@ std::string EvalSummary::markdown() const {
   }
   md += "| overall success rate | " + pct(success) + " |\n";
   md += "| output validity | " + pct(validity) + " |\n";
+  md += "| target visualised in the final sweep (diagnostic; success also needs every required step) | " + pct(visualized) + " |\n";
   char buf[128];
   std::snprintf(buf, sizeof buf, "| latency per step p50 / p95 | %.3f s / %.3f s |\n", latency_p50_s, latency_p95_s);
   md += buf;

@@ -50,6 +50,8 @@ struct EpisodeResult {
   bool success = false;
   size_t steps = 0;
   std::string failure;  // "" when successful
+  bool visualized = false;                 // the target organ was visualised in the final sweep (part of success)
+  std::vector<std::string> missing_steps;  // required guideline steps no valid call matched (part of success)
   std::vector<std::string> tools;  // the tool called at each step ("<unparsed>" where no call was parsed)
 };
 
@@ -63,6 +65,7 @@ struct Rate {
 struct EvalSummary {
   std::string split;
   Rate step_accuracy, validity, success;
+  Rate visualized;  // diagnostic: closed-loop episodes whose final sweep shows the target, whatever the calls
   Interval step_accuracy_by_episode_ci{0, 1};  // cluster_bootstrap_interval over the step-wise episodes
   std::map<std::string, Rate> step_accuracy_by_guideline, success_by_guideline, step_accuracy_by_tool;
   // confusion[reference][predicted] counts; predicted includes NO_CALL and INVALID

@@ -1,6 +1,7 @@
 // ModelPolicy (see model_policy.h).
 #include "eval/model_policy.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <mutex>
@@ -55,14 +56,33 @@ void ModelPolicy::set_tools(const nlohmann::json& tools_openai) {
   tools_ = tools_openai;
   tmpl_ = ChatTemplate(opt_.chat_template, tools_);
   gen_ = std::make_unique<model::Generator>(model_, tok_.get(), tools_);
+  context_grammars_.clear();
 }
 
-std::vector<model::Generation> ModelPolicy::generate(const std::vector<std::vector<int>>& prompts) {
+const model::ToolCallGrammar* ModelPolicy::context_grammar(const std::string& guideline) {
+  auto it = context_grammars_.find(guideline);
+  if (it == context_grammars_.end()) {
+    model::ToolGrammarOptions g;
+    g.max_think_chars = opt_.max_think_chars;
+    g.sorted_keys = opt_.sorted_keys;
+    const nlohmann::json tools = model::restrict_enums_to_context(tools_, guideline, opt_.context_enum_keys);
+    it = context_grammars_.emplace(guideline, std::make_unique<model::ToolCallGrammar>(tools, g)).first;
+  }
+  return it->second.get();
+}
+
+std::vector<model::Generation> ModelPolicy::generate(const std::vector<std::vector<int>>& prompts,
+                                                     const std::vector<const PromptInput*>& inputs) {
   if (!prompts.empty()) prompt_tokens_ = static_cast<int64_t>(prompts.back().size());
   model::GenerationOptions go;
   go.max_new_tokens = opt_.max_new_tokens;
   go.constrained = opt_.constrained;
   go.grammar.max_think_chars = opt_.max_think_chars;
+  go.grammar.sorted_keys = opt_.sorted_keys;
+  const bool restrict = opt_.constrained && !opt_.context_enum_keys.empty() &&
+                        std::any_of(inputs.begin(), inputs.end(), [](const PromptInput* in) { return !in->guideline.empty(); });
+  if (restrict)  // rows without a guideline get the whole catalog (restricting to an empty context keeps every enum)
+    for (const PromptInput* in : inputs) go.row_grammars.push_back(context_grammar(in->guideline));
   torch::NoGradGuard no_grad;
   const model::GenerationStats before = gen_->stats();
   const auto t0 = std::chrono::steady_clock::now();
@@ -89,7 +109,8 @@ nlohmann::json ModelPolicy::generation_stats() const {
 }
 
 std::string ModelPolicy::respond(const rt::History& h) {
-  return std::move(generate({tok_->encode(tmpl_.render_prompt(prompt_input(h)))}).at(0).text);
+  const PromptInput in = prompt_input(h);
+  return std::move(generate({tok_->encode(tmpl_.render_prompt(in))}, {&in}).at(0).text);
 }
 
 std::string ModelPolicy::respond(const PromptInput& in) { return respond_batch(std::vector<PromptInput>{in}).at(0); }
@@ -102,9 +123,10 @@ std::vector<std::string> ModelPolicy::respond_batch(const std::vector<const rt::
 
 std::vector<std::string> ModelPolicy::respond_batch(const std::vector<PromptInput>& inputs) {
   std::vector<std::vector<int>> prompts;
-  for (const auto& in : inputs) prompts.push_back(tok_->encode(tmpl_.render_prompt(in)));
+  std::vector<const PromptInput*> ptrs;
+  for (const auto& in : inputs) prompts.push_back(tok_->encode(tmpl_.render_prompt(in))), ptrs.push_back(&in);
   std::vector<std::string> out;
-  for (auto& g : generate(prompts)) out.push_back(std::move(g.text));
+  for (auto& g : generate(prompts, ptrs)) out.push_back(std::move(g.text));
   return out;
 }
 

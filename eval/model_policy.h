@@ -6,8 +6,10 @@
 // russ_eval (links libtorch); the metrics stay in the torch-free russ_eval_core.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -27,6 +29,22 @@ struct ModelPolicyOptions {
   // always fits the token budget (a runaway rationale would otherwise end the step invalid at max_new_tokens).
   // The expert traces' rationales are at most 293 characters (configs/dataset.json), so 320 never cuts one short.
   int max_think_chars = 320;
+  // Constrained decoding: the arguments' keys in sorted order, as every training target renders them.
+  bool sorted_keys = true;
+  // Constrained decoding grounded in the retrieved guideline (model::restrict_enums_to_context): these string
+  // arguments keep only the enum values the guideline names (as the identifier or its words) and these numeric
+  // arguments only the numbers it states, so the organ, landmarks, poses, instructions, speeds, forces and
+  // thresholds of a call are ones the guideline gives. Empty = the catalog's schemas alone. Every guideline of the
+  // handbook states each value its calls use for these keys (test
+  // DeployModel.EveryGuidelineStatesTheValuesOfItsContextRestrictedArguments).
+  std::vector<std::string> context_enum_keys = default_context_enum_keys();
+  static std::vector<std::string> default_context_enum_keys() {
+    return {"organ", "side", "start", "end", "probe_orientation", "pose", "instruction",  // names
+            "speed_mm_s", "force_n", "min_confidence", "force_step_n", "max_force_n", "tolerance_mm", "max_shift_mm", "duration_s"};
+  }
+  static std::vector<std::string> name_context_enum_keys() {  // the names only
+    return {"organ", "side", "start", "end", "probe_orientation", "pose", "instruction"};
+  }
   ChatTemplateConfig chat_template;  // must match the training data's template
   std::string adapter_dir;           // optional PEFT adapter on top of the model directory
 };
@@ -64,7 +82,11 @@ class ModelPolicy : public BatchPolicy, public ForkablePolicy {
   nlohmann::json tools_;
   struct Totals;  // shared by a policy and its forks
   std::shared_ptr<Totals> totals_;
-  std::vector<model::Generation> generate(const std::vector<std::vector<int>>& prompts);
+  // Grammars with the context-restricted enums, one per guideline text (compiled on first use).
+  std::map<std::string, std::unique_ptr<model::ToolCallGrammar>> context_grammars_;
+  const model::ToolCallGrammar* context_grammar(const std::string& guideline);
+  std::vector<model::Generation> generate(const std::vector<std::vector<int>>& prompts,
+                                          const std::vector<const PromptInput*>& inputs);
 
   ModelPolicy(const ModelPolicy& other);  // fork()
 };

@@ -96,37 +96,11 @@ class Fields {
   std::set<std::string> seen_;
 };
 
-bool word_char(char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }
-
-// Is `needle` in `hay` with no word character (letter, digit, '_') touching either end?
-bool contains_word(const std::string& hay, const std::string& needle, bool number) {
-  size_t pos = 0;
-  while (!needle.empty() && (pos = hay.find(needle, pos)) != std::string::npos) {
-    const size_t e = pos + needle.size();
-    bool left_ok = pos == 0 || !word_char(hay[pos - 1]);
-    bool right_ok = e >= hay.size() || !word_char(hay[e]);
-    if (number) {  // "5" must not match inside "2.5" or "5.5"
-      left_ok = left_ok && (pos == 0 || hay[pos - 1] != '.');
-      right_ok = right_ok && !(e + 1 < hay.size() && hay[e] == '.' && std::isdigit(static_cast<unsigned char>(hay[e + 1])));
-    }
-    if (left_ok && right_ok) return true;
-    pos = e;
-  }
-  return false;
-}
-
 // Does the step text state this value (so a reader — and the model — can know it)? Whole words only:
 // "right" is not stated by "right_12th_rib_tip", nor 5 by "L5".
 bool mentioned(const std::string& text_in, const json& value) {
-  const std::string t = text::lower(text_in);
-  if (value.is_string()) {
-    const std::string v = text::lower(value.get<std::string>());
-    std::string spaced = v;
-    for (auto& c : spaced)
-      if (c == '_') c = ' ';
-    return contains_word(t, v, false) || contains_word(t, spaced, false);
-  }
-  if (value.is_number()) return contains_word(t, text::fmt_num(value.get<double>()), true);
+  if (value.is_string()) return text::names_identifier(text_in, value.get<std::string>());
+  if (value.is_number()) return text::states_number(text::lower(text_in), value.get<double>());
   return true;
 }
 

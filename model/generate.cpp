@@ -15,6 +15,7 @@ namespace russ::model {
 namespace {
 
 struct RowState {
+  const ToolCallGrammar* g = nullptr;  // this row's grammar (constrained decoding)
   ToolCallGrammar::State grammar;
   bool done = false;
 };
@@ -229,7 +230,8 @@ const ToolCallGrammar* Generator::grammar_for(const GenerationOptions& opt) {
   const ToolGrammarOptions& g = opt.grammar;
   const bool same = call_grammar_ && call_grammar_opt_.start_in_think == g.start_in_think &&
                     call_grammar_opt_.max_think_chars == g.max_think_chars &&
-                    call_grammar_opt_.default_max_string == g.default_max_string;
+                    call_grammar_opt_.default_max_string == g.default_max_string &&
+                    call_grammar_opt_.sorted_keys == g.sorted_keys;
   if (!same) {  // options may differ per call (think budget, start state); compiled once per setting
     call_grammar_ = std::make_unique<ToolCallGrammar>(tools_, g);
     call_grammar_opt_ = g;
@@ -242,6 +244,12 @@ std::vector<Generation> Generator::decode(int B, torch::Tensor logits, const Gen
   const int V = static_cast<int>(model_->config().vocab_size);
   if (!opt.stop.empty() && !tok_) fail("stop strings need a tokenizer");
   const ToolCallGrammar* grammar = grammar_for(opt);
+  if (opt.constrained && !opt.row_grammars.empty()) {
+    if (static_cast<int>(opt.row_grammars.size()) != B)
+      fail("row_grammars has " + std::to_string(opt.row_grammars.size()) + " grammars for " + std::to_string(B) + " prompts");
+    for (const ToolCallGrammar* g : opt.row_grammars)
+      if (!g) fail("row_grammars holds a null grammar");
+  }
   const std::vector<int> eos = eos_ids(opt);
   std::vector<char> is_eos(V, 0);
   for (int e : eos)
@@ -249,18 +257,22 @@ std::vector<Generation> Generator::decode(int B, torch::Tensor logits, const Gen
 
   std::vector<Generation> out(B);
   std::vector<RowState> rows(B);
-  for (auto& r : rows) r.grammar = grammar ? grammar->initial() : ToolCallGrammar::State{};
+  for (int b = 0; b < B; ++b) {
+    RowState& r = rows[b];
+    r.g = opt.constrained && !opt.row_grammars.empty() ? opt.row_grammars[b] : grammar;
+    r.grammar = r.g ? r.g->initial() : ToolCallGrammar::State{};
+  }
   std::mt19937_64 rng(opt.seed);
   std::vector<int> scratch;
   std::vector<char> allowed(V);
   const double T = opt.temperature > 0 ? opt.temperature : 1.0;
 
   auto token_fits = [&](const RowState& r, int t) {
-    if (is_eos[t]) return grammar->complete(r.grammar);
+    if (is_eos[t]) return r.g->complete(r.grammar);
     const std::string& text = tok_->token_text(t);
     if (text.empty()) return false;
     ToolCallGrammar::State s = r.grammar;
-    return grammar->feed(s, text);
+    return r.g->feed(s, text);
   };
 
   // live: the rows whose logits are in `logits`, in order (all rows, or with compact only the unfinished ones).
@@ -292,7 +304,7 @@ std::vector<Generation> Generator::decode(int B, torch::Tensor logits, const Gen
           const auto c = static_cast<unsigned char>(tok_->token_text(i)[0]);
           if (first_ok[c] < 0) {
             ToolCallGrammar::State s = r.grammar;
-            first_ok[c] = grammar->feed(s, static_cast<char>(c)) ? 1 : 0;
+            first_ok[c] = r.g->feed(s, static_cast<char>(c)) ? 1 : 0;
           }
           allowed[i] = first_ok[c] && token_fits(r, i);
         }
@@ -306,7 +318,7 @@ std::vector<Generation> Generator::decode(int B, torch::Tensor logits, const Gen
       Generation& g = out[b];
       g.tokens.push_back(t);
       g.logprobs.push_back(static_cast<float>(zrow[t] - lse));
-      if (opt.constrained && !is_eos[t]) grammar->feed(r.grammar, tok_->token_text(t));
+      if (opt.constrained && !is_eos[t]) r.g->feed(r.grammar, tok_->token_text(t));
       auto feed = [&] {
         fed.push_back(b);
         next.push_back(t);
@@ -335,7 +347,7 @@ std::vector<Generation> Generator::decode(int B, torch::Tensor logits, const Gen
           continue;
         }
       }
-      if (opt.constrained && grammar->complete(r.grammar) && eos.empty()) {
+      if (opt.constrained && r.g->complete(r.grammar) && eos.empty()) {
         r.done = true;
         g.finish_reason = "stop";
         if (!compact) feed();

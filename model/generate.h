@@ -27,6 +27,10 @@ struct GenerationOptions {
   std::vector<int> eos_ids;       // empty = the tokenizer's </s> and <|im_end|>, else config.json's eos_token_id
   bool constrained = false;       // force <think>…</think><tool>{schema-valid call}</tool>
   ToolGrammarOptions grammar;
+  // Constrained decoding with a grammar per prompt (e.g. enums restricted to each row's context; the caller
+  // compiles them, with `grammar`'s options, and keeps them alive during the call); empty = the generator's
+  // own grammar of its tool catalog for every row. Sized like the prompts when set.
+  std::vector<const ToolCallGrammar*> row_grammars;
 };
 
 struct Generation {

@@ -2,11 +2,13 @@
 #include "model/tool_constraint.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
 
 #include "common/error.h"
+#include "common/text.h"
 
 namespace russ::model {
 namespace {
@@ -84,7 +86,19 @@ int ToolCallGrammar::compile(const nlohmann::json& schema, const std::string& wh
   if (!schema.is_object()) fail(loc, "a schema must be a JSON object");
   Node n;
   const std::string type = schema.value("type", "");
-  if (schema.contains("enum")) {
+  if (schema.contains("enum") && (type == "number" || type == "integer")) {
+    // Numbers as written (digits, no exponent), each allowed text a value of the enum; "2" and "20" may both be
+    // allowed, so the number node (which ends at the delimiter) matches them, not the prefix-free literal matcher.
+    n.type = type == "number" ? Node::Number : Node::Integer;
+    for (const auto& v : schema["enum"]) {
+      if (!v.is_number() || (type == "integer" && !v.is_number_integer() && !v.is_number_unsigned()))
+        fail(loc, "enum value " + v.dump() + " is not a" + std::string(type == "integer" ? "n integer" : " number"));
+      const std::string form = v.dump();
+      if (form.find_first_of("eE") != std::string::npos) fail(loc, "enum value " + form + " needs an exponent", "the constrained decoder writes numbers without one");
+      if (std::find(n.number_forms.begin(), n.number_forms.end(), form) == n.number_forms.end()) n.number_forms.push_back(form);
+    }
+    if (n.number_forms.empty()) fail(loc, "enum is empty");
+  } else if (schema.contains("enum")) {
     n.type = Node::Enum;
     for (const auto& v : schema["enum"]) n.literals.push_back(v.dump());
     std::sort(n.literals.begin(), n.literals.end());
@@ -111,6 +125,23 @@ int ToolCallGrammar::compile(const nlohmann::json& schema, const std::string& wh
         if (it == names.end()) fail(loc, "required property '" + r.get<std::string>() + "' is not in properties");
         n.required |= uint64_t(1) << (it - names.begin());
       }
+    if (schema.contains("x-distinct"))
+      for (const auto& d : schema["x-distinct"]) {
+        const auto it = std::find(names.begin(), names.end(), d.get<std::string>());
+        if (it == names.end()) fail(loc, "x-distinct property '" + d.get<std::string>() + "' is not in properties");
+        const size_t k = static_cast<size_t>(it - names.begin());
+        Node& v = nodes_[static_cast<size_t>(n.key_nodes[k])];
+        if (v.type != Node::Enum) fail(loc, "x-distinct property '" + *it + "' is not an enum", "the constrained decoder enforces x-distinct on enums only");
+        if ((n.distinct >> k) & 1) fail(loc, "x-distinct lists '" + *it + "' twice");
+        if (v.literals.size() > 64) fail(loc, "x-distinct property '" + *it + "' has more than 64 values");
+        n.distinct |= uint64_t(1) << k;
+        for (const std::string& lit : v.literals) {
+          auto at = std::find(n.distinct_values.begin(), n.distinct_values.end(), lit);
+          if (at == n.distinct_values.end()) at = n.distinct_values.insert(n.distinct_values.end(), lit);
+          v.distinct_index.push_back(static_cast<int>(at - n.distinct_values.begin()));
+        }
+      }
+    if (n.distinct_values.size() > 64) fail(loc, "x-distinct properties have more than 64 values together");
   } else if (type == "string") {
     n.type = Node::String;
     n.max_length = schema.value("maxLength", opt_.default_max_string);
@@ -195,8 +226,16 @@ bool ToolCallGrammar::finish_child(State& s) const {
                              : v.type == Node::Enum ? kEnum
                              : v.type == Node::String ? kStr
                                                       : kNum;
+        const uint64_t taken = p.taken;  // copy before push: the stack may not move, but stay explicit
+        const bool distinct = (n.distinct >> p.key) & 1;
         push(s, kind, n.key_nodes[p.key]);
+        if (distinct) {  // exclude the literals other x-distinct properties already took
+          Frame& e = s.stack[s.depth - 1];
+          for (size_t i = 0; i < v.distinct_index.size(); ++i)
+            if ((taken >> v.distinct_index[i]) & 1) e.taken |= uint64_t(1) << i;
+        }
       } else if (p.phase == 4) {
+        if ((n.distinct >> p.key) & 1) p.taken |= uint64_t(1) << nodes_[n.key_nodes[p.key]].distinct_index[child.key];
         p.phase = 6;  // value written
       } else if (p.phase == 7) {
         p.phase = 5;  // ", " written
@@ -237,8 +276,28 @@ bool ToolCallGrammar::number_feasible(const Frame& f, const Node& n) const {
   return hits(lo1, hi1) || hits(lo2, hi2);
 }
 
+uint64_t ToolCallGrammar::unavailable_keys(const Frame& f, const Node& n) const {
+  if (!opt_.sorted_keys) return f.seen;
+  const int keys = static_cast<int>(n.keys.size());
+  int highest = -1;  // the last key written
+  for (int i = 0; i < keys && i < 64; ++i)
+    if ((f.seen >> i) & 1) highest = i;
+  uint64_t out = 0;
+  for (int i = 0; i <= highest; ++i) out |= uint64_t(1) << i;
+  int next_required = keys;  // keys beyond the first unwritten required one would skip it
+  for (int i = highest + 1; i < keys && i < 64; ++i)
+    if ((n.required >> i) & 1) {
+      next_required = i;
+      break;
+    }
+  for (int i = next_required + 1; i < keys && i < 64; ++i) out |= uint64_t(1) << i;
+  return out;
+}
+
 bool ToolCallGrammar::number_complete(const Frame& f, const Node& n) const {
   if (f.len == 0 || !is_digit(f.num[f.len - 1])) return false;
+  if (!n.number_forms.empty())
+    return std::find(n.number_forms.begin(), n.number_forms.end(), std::string_view(f.num, f.len)) != n.number_forms.end();
   const double v = std::strtod(std::string(f.num, f.len).c_str(), nullptr);
   if (v < n.minimum || (n.exclusive_min && v <= n.minimum)) return false;
   if (v > n.maximum || (n.exclusive_max && v >= n.maximum)) return false;
@@ -259,11 +318,11 @@ bool ToolCallGrammar::feed_json(State& s, char c) const {
     case kKey: {
       const Node& n = nodes_[f.node];
       const auto& cands = f.kind == kEnum ? n.literals : n.keys;
-      const uint64_t seen = f.kind == kKey ? s.stack[s.depth - 2].seen : 0;
+      const uint64_t seen = f.kind == kKey ? unavailable_keys(s.stack[s.depth - 2], n) : f.taken;  // keys / literals excluded
       int lo = f.hi, hi = f.lo;  // new range (sorted candidates with the same prefix are contiguous)
       for (int i = f.lo; i < f.hi; ++i) {
         const auto& cand = cands[i];
-        if (static_cast<int>(cand.size()) > f.pos && cand[f.pos] == c && !((seen >> i) & 1)) {
+        if (static_cast<int>(cand.size()) > f.pos && cand[f.pos] == c && !(i < 64 && ((seen >> i) & 1))) {
           lo = std::min(lo, i);
           hi = std::max(hi, i + 1);
         }
@@ -272,7 +331,7 @@ bool ToolCallGrammar::feed_json(State& s, char c) const {
       f.lo = lo, f.hi = hi;
       ++f.pos;
       for (int i = lo; i < hi; ++i)
-        if (static_cast<int>(cands[i].size()) == f.pos && !((seen >> i) & 1)) {
+        if (static_cast<int>(cands[i].size()) == f.pos && !(i < 64 && ((seen >> i) & 1))) {
           f.key = i;
           return finish_child(s);
         }
@@ -327,6 +386,11 @@ bool ToolCallGrammar::feed_json(State& s, char c) const {
         Frame trial = f;
         trial.num[trial.len++] = c;
         if (!number_feasible(trial, n)) return false;
+        if (!n.number_forms.empty() &&
+            std::none_of(n.number_forms.begin(), n.number_forms.end(), [&](const std::string& form) {
+              return form.compare(0, trial.len, trial.num, trial.len) == 0;
+            }))
+          return false;
         f = trial;
         return true;
       }
@@ -345,13 +409,13 @@ bool ToolCallGrammar::feed_json(State& s, char c) const {
         case 1:
         case 5:
           if (c == '}' && f.phase == 1 && (n.required & ~f.seen) == 0) return finish_child(s);
-          if (c != '"' || (f.seen & all) == all) return false;
+          if (c != '"' || (unavailable_keys(f, n) & all) == all) return false;
           f.phase = 2;
           push(s, kKey, f.node);
           return feed_json(s, c);
         case 6:
           if (c == '}') return (n.required & ~f.seen) == 0 ? finish_child(s) : false;
-          if (c != ',' || (f.seen & all) == all) return false;
+          if (c != ',' || (unavailable_keys(f, n) & all) == all) return false;
           f.phase = 7;
           push(s, kLit, kLitComma);
           return feed_json(s, c);
@@ -421,6 +485,97 @@ bool ToolCallGrammar::feed(State& s, std::string_view text) const {
 bool ToolCallGrammar::accepts(std::string_view text) const {
   State s = initial();
   return feed(s, text) && complete(s);
+}
+
+namespace {
+bool ident_char(unsigned char c) { return std::isalnum(c) || c == '_'; }
+}  // namespace
+
+std::vector<nlohmann::json> context_numbers(std::string_view context) {
+  std::vector<nlohmann::json> out;
+  std::vector<std::string> seen;
+  for (size_t i = 0; i < context.size(); ++i) {
+    if (!is_digit(context[i])) continue;
+    if (i > 0 && (ident_char(static_cast<unsigned char>(context[i - 1])) || context[i - 1] == '.' || context[i - 1] == '-')) {
+      while (i + 1 < context.size() && is_digit(context[i + 1])) ++i;  // inside a word (t12, rib8) or a fraction
+      continue;
+    }
+    size_t j = i;
+    while (j < context.size() && is_digit(context[j])) ++j;
+    if (j + 1 < context.size() && context[j] == '.' && is_digit(context[j + 1])) {
+      ++j;
+      while (j < context.size() && is_digit(context[j])) ++j;
+    }
+    const std::string text(context.substr(i, j - i));
+    i = j - 1;
+    if (text.size() > 12 || std::find(seen.begin(), seen.end(), text) != seen.end()) continue;
+    seen.push_back(text);
+    nlohmann::json v;
+    if (text.find('.') == std::string::npos) v = std::stoll(text);
+    else v = std::stod(text);
+    const std::string form = v.dump();
+    if (std::none_of(out.begin(), out.end(), [&](const nlohmann::json& o) { return o.dump() == form; })) out.push_back(v);
+  }
+  return out;
+}
+
+bool context_names_value(std::string_view context, std::string_view value) {
+  return text::names_identifier(std::string(context), std::string(value));
+}
+
+bool context_states_value(std::string_view context, const nlohmann::json& value) {
+  if (value.is_string()) return context_names_value(context, value.get<std::string>());
+  if (!value.is_number()) return false;
+  const std::vector<nlohmann::json> nums = context_numbers(context);
+  return std::any_of(nums.begin(), nums.end(), [&](const nlohmann::json& n) { return n.get<double>() == value.get<double>(); });
+}
+
+nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::string_view context,
+                                         const std::vector<std::string>& keys) {
+  nlohmann::json out = tools;
+  if (!out.is_array()) return out;
+  for (size_t t = 0; t < out.size(); ++t) {
+    nlohmann::json& fn = out[t].contains("function") ? out[t]["function"] : out[t];
+    if (!fn.contains("parameters") || !fn["parameters"].contains("properties")) continue;
+    nlohmann::json& props = fn["parameters"]["properties"];
+    for (auto& [key, schema] : props.items()) {
+      if (std::find(keys.begin(), keys.end(), key) == keys.end()) continue;
+      const std::string type = schema.is_object() ? schema.value("type", "") : "";
+      if ((type == "number" || type == "integer") && !schema.contains("enum")) {
+        nlohmann::json kept = nlohmann::json::array();
+        for (const nlohmann::json& v : context_numbers(context)) {
+          const double d = v.get<double>();
+          if (type == "integer" && !v.is_number_integer()) continue;
+          if (schema.contains("minimum") && d < schema["minimum"].get<double>()) continue;
+          if (schema.contains("maximum") && d > schema["maximum"].get<double>()) continue;
+          if (schema.contains("exclusiveMinimum") && schema["exclusiveMinimum"].is_number() && d <= schema["exclusiveMinimum"].get<double>()) continue;
+          if (schema.contains("exclusiveMaximum") && schema["exclusiveMaximum"].is_number() && d >= schema["exclusiveMaximum"].get<double>()) continue;
+          kept.push_back(v);
+        }
+        if (!kept.empty()) schema["enum"] = kept;
+        continue;
+      }
+      if (!schema.is_object() || !schema.contains("enum") || !schema["enum"].is_array()) continue;
+      nlohmann::json kept = nlohmann::json::array();
+      for (const auto& v : schema["enum"])
+        if (v.is_string() && context_names_value(context, v.get<std::string>())) kept.push_back(v);
+      if (!kept.empty()) schema["enum"] = kept;
+    }
+    // Each x-distinct property needs as many values as the group has members, or the call could not be
+    // finished: where the context names fewer, the group keeps the catalog's enums.
+    const nlohmann::json distinct = fn["parameters"].value("x-distinct", nlohmann::json::array());
+    bool short_enum = false;
+    for (const auto& d : distinct)
+      if (d.is_string() && props.contains(d.get<std::string>()) && props[d.get<std::string>()].contains("enum"))
+        short_enum |= props[d.get<std::string>()]["enum"].size() < distinct.size();
+    if (short_enum) {
+      const nlohmann::json& orig = tools[t].contains("function") ? tools[t]["function"] : tools[t];
+      for (const auto& d : distinct)
+        if (d.is_string() && props.contains(d.get<std::string>()))
+          props[d.get<std::string>()] = orig["parameters"]["properties"][d.get<std::string>()];
+    }
+  }
+  return out;
 }
 
 }  // namespace russ::model

@@ -8,7 +8,8 @@
 // renderer's form), "name" comes before "arguments", numbers have no exponent (at most 10 integer and 6 fraction
 // digits), free strings contain no '<', no properties beyond the schema's (additionalProperties is treated as
 // false), and think text contains no '<' except in "</think>". Schema types: object, string, number, integer,
-// boolean; any of them with enum. Arrays and $ref are rejected at construction with an error.
+// boolean; any of them with enum. Arrays and $ref are rejected at construction with an error. The russ extension
+// "x-distinct" (properties whose values must differ pairwise) is enforced for enum properties.
 #pragma once
 
 #include <array>
@@ -25,6 +26,9 @@ struct ToolGrammarOptions {
   bool start_in_think = false;  // the prompt already ends with "<think>"
   int max_think_chars = 2000;   // after this many think characters only "</think>" may follow
   int default_max_string = 256;  // for free strings without maxLength
+  // Object properties in sorted order only (the renderer's form, render_response): no key after a later one,
+  // and no required key skipped. Off: any order, as JSON allows.
+  bool sorted_keys = false;
 };
 
 class ToolCallGrammar {
@@ -41,6 +45,7 @@ class ToolCallGrammar {
     int32_t lo = 0, hi = 0;  // surviving range of sorted candidates (enums, keys)
     uint64_t seen = 0;       // object: properties written
     int32_t key = -1;        // object: property being written; enum: chosen candidate
+    uint64_t taken = 0;      // object: x-distinct values written (bits of Node::distinct_values); enum: those excluded
     int32_t utf8_left = 0;   // free string: continuation bytes still expected
     char num[20] = {};
   };
@@ -76,6 +81,10 @@ class ToolCallGrammar {
     int max_length = -1, min_length = 0;  // string
     double minimum = -1e300, maximum = 1e300;  // number / integer
     bool exclusive_min = false, exclusive_max = false;
+    std::vector<std::string> number_forms;  // number / integer with an enum: the allowed texts (empty = any)
+    uint64_t distinct = 0;                     // object: bitmask over keys of its "x-distinct" properties
+    std::vector<std::string> distinct_values;  // object: the union of their enum literals (at most 64)
+    std::vector<int> distinct_index;           // enum under x-distinct: each literal's index in distinct_values
   };
   int compile(const nlohmann::json& schema, const std::string& where);
   bool feed_json(State& s, char c) const;
@@ -83,6 +92,7 @@ class ToolCallGrammar {
   bool finish_child(State& s) const;  // pops the top frame and notifies the parent
   bool number_feasible(const Frame& f, const Node& n) const;
   bool number_complete(const Frame& f, const Node& n) const;
+  uint64_t unavailable_keys(const Frame& f, const Node& n) const;  // object frame: keys that may not come next
 
   ToolGrammarOptions opt_;
   std::vector<Node> nodes_;
@@ -90,5 +100,23 @@ class ToolCallGrammar {
   std::vector<int> tool_params_;  // object node per tool, indexed like the sorted tool-name enum
   int names_node_ = -1;
 };
+
+// Context-restricted enums: a copy of `tools` (the catalog's OpenAI tools array) in which every string enum of a
+// top-level argument named in `keys` keeps only the values that `context` names — the value itself
+// ("right_asis") or its words ("portal vein" for portal_vein), case-insensitively, between non-identifier
+// characters. A number or integer argument named in `keys` becomes an enum of the numbers the context states
+// (within its minimum and maximum; whole numbers for integers). An argument the context names no value for is
+// left whole, and so is every other argument.
+// The agent follows the retrieved guideline, which names its organ, landmarks and instructions; restricting the
+// decoder to them turns "which of 27 landmarks" into "which of the two the guideline names".
+nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::string_view context,
+                                         const std::vector<std::string>& keys);
+// The numbers `context` states, in order, each once: digit runs (with an optional fraction) that do not start
+// inside a word ("t12", "rib8") — integers as JSON integers, the rest as doubles.
+std::vector<nlohmann::json> context_numbers(std::string_view context);
+// Whether `context` names `value` in the sense above.
+bool context_names_value(std::string_view context, std::string_view value);
+// A string: context_names_value; a number: one of context_numbers (equal as numbers); anything else: false.
+bool context_states_value(std::string_view context, const nlohmann::json& value);
 
 }  // namespace russ::model

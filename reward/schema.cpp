@@ -16,7 +16,7 @@ namespace {
 
 const std::vector<std::string> kKeywords = {"type",      "description", "enum",      "minimum",
                                             "maximum",   "minLength",   "maxLength", "properties",
-                                            "required",  "additionalProperties", "items"};
+                                            "required",  "additionalProperties", "items", "x-distinct"};
 const std::vector<std::string> kTypes = {"string", "number", "integer", "boolean", "object", "array"};
 
 Schema parse_at(const json& j, const std::string& ptr, const Document* doc) {
@@ -58,6 +58,12 @@ Schema parse_at(const json& j, const std::string& ptr, const Document* doc) {
     } else if (k == "additionalProperties") {
       if (!v.is_boolean()) fail(where(kp), "\"additionalProperties\" must be true or false (schemas are not supported)");
       s.additional_properties = v.get<bool>();
+    } else if (k == "x-distinct") {
+      if (!v.is_array() || v.size() < 2) fail(where(kp), "\"x-distinct\" must be an array of at least two property names");
+      for (const auto& d : v) {
+        if (!d.is_string()) fail(where(kp), "\"x-distinct\" entries must be strings");
+        s.distinct.push_back(d.get<std::string>());
+      }
     } else if (k == "items") {
       s.items = std::make_shared<Schema>(parse_at(v, kp, doc));
     } else {
@@ -68,6 +74,8 @@ Schema parse_at(const json& j, const std::string& ptr, const Document* doc) {
   for (const auto& r : s.required) {
     if (!s.properties.count(r)) fail(where(pointer_join(ptr, "required")), "required property '" + r + "' is not defined in \"properties\"");
   }
+  for (const auto& d : s.distinct)
+    if (!s.properties.count(d)) fail(where(pointer_join(ptr, "x-distinct")), "x-distinct property '" + d + "' is not defined in \"properties\"");
   if (!s.enum_values.empty() && !s.type.empty()) {
     for (const auto& e : s.enum_values) {
       const bool ok = (s.type == "string" && e.is_string()) || (s.type == "number" && e.is_number()) ||
@@ -163,6 +171,13 @@ std::vector<SchemaViolation> validate_schema(const Schema& s, const json& v, con
       out.insert(out.end(), sub.begin(), sub.end());
     }
   }
+  if (v.is_object())
+    for (size_t i = 0; i < s.distinct.size(); ++i)
+      for (size_t k = i + 1; k < s.distinct.size(); ++k) {
+        const std::string &a = s.distinct[i], &b = s.distinct[k];
+        if (v.contains(a) && v.contains(b) && json_equal(v.at(a), v.at(b)))
+          out.push_back({b, "arguments '" + a + "' and '" + b + "' must differ, both are " + v.at(a).dump()});
+      }
   if (v.is_array() && s.items) {
     for (size_t i = 0; i < v.size(); ++i) {
       auto sub = validate_schema(*s.items, v[i], (path.empty() ? "" : path + "/") + std::to_string(i));

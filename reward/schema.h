@@ -25,6 +25,9 @@ struct Schema {
   std::map<std::string, Schema> properties;
   std::vector<std::string> required;
   bool additional_properties = true;
+  // "x-distinct" (a russ extension): these properties, when all present, must have pairwise different values
+  // (plan_trajectory's start and end: a sweep from a landmark to itself is no path).
+  std::vector<std::string> distinct;
   // arrays
   std::shared_ptr<Schema> items;
 

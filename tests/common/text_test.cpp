@@ -21,3 +21,14 @@ TEST(Text, FmtNumDropsFractionForIntegers) {
 }
 
 TEST(Text, SquashSpacesCollapsesRuns) { EXPECT_EQ(text::squash_spaces("  a \n b\t\tc "), "a b c"); }
+
+TEST(Text, IdentifiersAndNumbersAreStatedOnlyAsWholeWords) {
+  EXPECT_TRUE(text::names_identifier("Sweep over the Portal Vein", "portal_vein"));
+  EXPECT_TRUE(text::names_identifier("the navel (umbilicus)", "umbilicus"));
+  EXPECT_FALSE(text::names_identifier("from right_12th_rib_tip", "right"));
+  EXPECT_FALSE(text::names_identifier("the leftover", "left"));
+  EXPECT_TRUE(text::states_number("at 2.5 n", 2.5));
+  EXPECT_FALSE(text::states_number("at 2.5 n", 5));
+  EXPECT_FALSE(text::states_number("level l5", 5));
+  EXPECT_TRUE(text::states_number("up to 15 n.", 15));
+}

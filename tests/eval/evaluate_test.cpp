@@ -58,8 +58,14 @@ TEST(Evaluate, ExpertAsThePolicyScoresOneOnStepAccuracyAndValidity) {
   // Closed loop: exactly what the expert scans themselves give on those seeds.
   ASSERT_EQ(run.episodes.size(), 2u);
   const Guideline& g = handbook().get(small_options().guidelines[0]);
-  for (const auto& e : run.episodes)
-    EXPECT_EQ(e.success, rt::run_sim_scan(handbook(), g, e.seed).success.success) << e.seed;
+  for (const auto& e : run.episodes) {
+    const rt::SuccessReport truth = rt::run_sim_scan(handbook(), g, e.seed).success;
+    EXPECT_EQ(e.success, truth.success) << e.seed;
+    EXPECT_EQ(e.visualized, truth.visualized) << e.seed;  // the diagnostics are the success check's own parts
+    EXPECT_EQ(e.missing_steps, truth.missing_steps) << e.seed;
+    EXPECT_TRUE(e.missing_steps.empty()) << e.seed;  // the expert makes every required call
+  }
+  EXPECT_GE(run.summary.visualized.k, run.summary.success.k);
   const nlohmann::json j = run.summary.to_json();
   for (const char* k : {"split", "step_accuracy", "success_rate", "validity", "n_steps", "n_episodes"}) EXPECT_TRUE(j.contains(k)) << k;
 }

@@ -242,3 +242,37 @@ TEST(Generation, ConstrainedModeNeedsTheCatalog) {
   opt.constrained = true;
   EXPECT_THROW(gen.generate({{1}}, opt), russ::Error);
 }
+
+// Per-row grammars: each row of one batch obeys its own grammar (here: finish with one status each).
+TEST(Generation, EachRowFollowsItsOwnGrammar) {
+  const Tokenizer& tok = protocol_tokenizer();
+  const auto tools = handbook_tools();
+  CausalLM m = random_model(tok.vocab_size(), 3, 0.5);
+  Generator gen(m, &tok, tools);
+  auto only = [&](const std::string& tool, const std::string& status) {
+    nlohmann::json t = nlohmann::json::array();
+    for (const auto& e : tools)
+      if (e["function"]["name"] == tool) t.push_back(e);
+    t[0]["function"]["parameters"]["properties"]["status"]["enum"] = {status};
+    return t;
+  };
+  GenerationOptions opt;
+  opt.max_new_tokens = 300;
+  opt.temperature = 1.0;
+  opt.constrained = true;
+  opt.grammar.max_think_chars = 10;
+  const ToolCallGrammar success(only("finish", "success"), opt.grammar), failed(only("finish", "failed"), opt.grammar);
+  opt.row_grammars = {&success, &failed, &success};
+  const std::vector<int> prompt = tok.encode("<|im_start|>assistant\n");
+  for (uint64_t seed : {1, 2}) {
+    opt.seed = seed;
+    const auto outs = gen.generate_rows(std::vector<std::vector<int>>(3, prompt), opt);
+    ASSERT_EQ(outs.size(), 3u);
+    for (int b = 0; b < 3; ++b) {
+      EXPECT_EQ(outs[b].finish_reason, "eos") << outs[b].text;
+      EXPECT_NE(outs[b].text.find(b == 1 ? "\"status\": \"failed\"" : "\"status\": \"success\""), std::string::npos) << outs[b].text;
+    }
+  }
+  opt.row_grammars = {&success};  // one grammar for two prompts
+  EXPECT_THROW(gen.generate(std::vector<std::vector<int>>(2, prompt), opt), russ::Error);
+}

@@ -110,3 +110,105 @@ TEST(ToolGrammar, FreeStringsAndThinkTextStayValidUtf8) {
   EXPECT_FALSE(g.accepts(call("bad\x01")));             // control character
   EXPECT_FALSE(g.accepts("<think>\xF5</think><tool>{\"name\": \"finish\", \"arguments\": {\"status\": \"success\"}}</tool>"));
 }
+
+TEST(ContextEnums, KeepOnlyTheValuesTheContextNamesAsIdentifierOrWords) {
+  const std::string ctx = "Plan a sweep of the Portal Vein from the navel (umbilicus) to the right ASIS (right_asis); "
+                          "ask the patient to hold still (hold_still). The rightmost leftover text.";
+  const nlohmann::json t = restrict_enums_to_context(handbook_tools(), ctx, {"organ", "start", "end", "side", "instruction"});
+  auto enum_of = [&](const std::string& tool, const std::string& key) {
+    for (const auto& e : t)
+      if (e["function"]["name"] == tool) return e["function"]["parameters"]["properties"][key]["enum"];
+    return nlohmann::json();
+  };
+  EXPECT_EQ(enum_of("plan_trajectory", "organ"), nlohmann::json({"portal_vein"}));  // words, any case
+  EXPECT_EQ(enum_of("plan_trajectory", "start"), nlohmann::json({"umbilicus", "right_asis"}));
+  EXPECT_EQ(enum_of("plan_trajectory", "end"), nlohmann::json({"umbilicus", "right_asis"}));
+  EXPECT_EQ(enum_of("plan_trajectory", "side"), nlohmann::json({"right"}));  // not "rightmost", not "right_asis"
+  EXPECT_EQ(enum_of("voice_guidance", "instruction"), nlohmann::json({"hold_still"}));
+  EXPECT_EQ(enum_of("plan_trajectory", "probe_orientation").size(), 3u);  // not a restricted key
+  EXPECT_EQ(enum_of("refine_trajectory", "organ"), nlohmann::json({"portal_vein"}));
+  // An enum none of whose values the context names stays whole.
+  const nlohmann::json none = restrict_enums_to_context(handbook_tools(), "nothing relevant", {"organ"});
+  EXPECT_EQ(none, handbook_tools());
+  // The grammar of the restricted tools refuses the other landmarks.
+  const ToolCallGrammar g(t);
+  EXPECT_TRUE(g.accepts(wrap(R"({"name": "plan_trajectory", "arguments": {"end": "right_asis", "organ": "portal_vein", )"
+                             R"("probe_orientation": "transverse", "side": "right", "start": "umbilicus"}})")));
+  EXPECT_FALSE(g.accepts(wrap(R"({"name": "plan_trajectory", "arguments": {"end": "l5_spinous", "organ": "portal_vein", )"
+                              R"("probe_orientation": "transverse", "side": "right", "start": "umbilicus"}})")));
+}
+
+// plan_trajectory's "x-distinct": ["start", "end"]: a sweep from a landmark to itself is refused in either key order.
+TEST(ToolGrammar, XDistinctPropertiesCannotTakeTheSameValue) {
+  const ToolCallGrammar g(handbook_tools());
+  auto plan = [](const std::string& a, const std::string& b) {
+    return wrap(R"({"name": "plan_trajectory", "arguments": {"end": ")" + a + R"(", "organ": "aorta", )"
+                R"("probe_orientation": "transverse", "side": "midline", "start": ")" + b + R"("}})");
+  };
+  EXPECT_TRUE(g.accepts(plan("umbilicus", "xiphoid_process")));
+  EXPECT_FALSE(g.accepts(plan("umbilicus", "umbilicus")));
+  EXPECT_FALSE(g.accepts(plan("xiphoid_process", "xiphoid_process")));
+  // Written start first: end may not repeat it either, and a prefix of the taken value stays alive only if
+  // another value continues it.
+  const std::string start_first = R"(<think>x</think><tool>{"name": "plan_trajectory", "arguments": {"start": "l5_spinous", "end": ")";
+  EXPECT_FALSE(g.accepts(start_first + R"(l5_spinous", "organ": "aorta", "probe_orientation": "transverse", "side": "midline"}}</tool>)"));
+  EXPECT_TRUE(g.accepts(start_first + R"(l3_spinous", "organ": "aorta", "probe_orientation": "transverse", "side": "midline"}}</tool>)"));
+  ToolCallGrammar::State st = g.initial();
+  ASSERT_TRUE(g.feed(st, start_first + "l"));  // l1_spinous, l3_spinous still possible
+  ToolCallGrammar::State dead = st;
+  EXPECT_FALSE(g.feed(dead, std::string("5_spinous\"")));
+}
+
+// A context that names fewer landmarks than start and end need leaves both enums whole (the call stays finishable).
+TEST(ContextEnums, DistinctPropertiesKeepTheCatalogWhenTheContextNamesTooFew) {
+  const nlohmann::json t = restrict_enums_to_context(handbook_tools(), "sweep down to the umbilicus", {"start", "end"});
+  for (const auto& e : t)
+    if (e["function"]["name"] == "plan_trajectory") {
+      EXPECT_EQ(e["function"]["parameters"]["properties"]["start"]["enum"].size(), 27u);
+      EXPECT_EQ(e["function"]["parameters"]["properties"]["end"]["enum"].size(), 27u);
+    }
+}
+
+// Numeric arguments become enums of the numbers the context states; "2" and "20" both stay possible.
+TEST(ContextEnums, NumericArgumentsTakeOnlyTheNumbersTheContextStates) {
+  const std::string ctx = "Press a further 2 N each time up to 20 N, at 0.6 mean confidence; T12 and rib8 are no numbers; 12th rib.";
+  EXPECT_EQ(nlohmann::json(context_numbers(ctx)), nlohmann::json::parse("[2, 20, 0.6, 12]"));
+  const nlohmann::json t = restrict_enums_to_context(handbook_tools(), ctx, {"force_step_n", "max_force_n", "min_confidence"});
+  const ToolCallGrammar g(t);
+  auto contact = [](const std::string& step, const std::string& max, const std::string& conf) {
+    return wrap(R"({"name": "adjust_contact", "arguments": {"force_step_n": )" + step + R"(, "max_force_n": )" + max +
+                R"(, "min_confidence": )" + conf + "}}");
+  };
+  EXPECT_TRUE(g.accepts(contact("2", "20", "0.6")));
+  EXPECT_TRUE(g.accepts(contact("2", "12", "0.6")));
+  EXPECT_FALSE(g.accepts(contact("20", "2", "0.6")));  // force_step_n stops at 10
+  EXPECT_FALSE(g.accepts(contact("2.5", "20", "0.6")));
+  EXPECT_FALSE(g.accepts(contact("2", "21", "0.6")));
+  EXPECT_FALSE(g.accepts(contact("2", "20", "0.60")));  // the stated form only
+  EXPECT_FALSE(g.accepts(contact("2", "20", "12")));    // above min_confidence's maximum of 1
+  EXPECT_TRUE(context_states_value(ctx, 0.6));
+  EXPECT_FALSE(context_states_value(ctx, 8));
+  // The unrestricted catalog accepts any value in range.
+  EXPECT_TRUE(ToolCallGrammar(handbook_tools()).accepts(contact("2.5", "21", "0.65")));
+}
+
+// sorted_keys: arguments only in the renderer's (sorted) order, and no required key may be skipped.
+TEST(ToolGrammar, SortedKeysAllowOnlyTheRenderersOrder) {
+  ToolGrammarOptions o;
+  o.sorted_keys = true;
+  const ToolCallGrammar sorted(handbook_tools(), o), any(handbook_tools());
+  const std::string in_order = wrap(R"({"name": "plan_trajectory", "arguments": {"end": "umbilicus", "organ": "aorta", )"
+                                    R"("probe_orientation": "transverse", "side": "midline", "start": "xiphoid_process"}})");
+  const std::string shuffled = wrap(R"({"name": "plan_trajectory", "arguments": {"start": "xiphoid_process", "end": "umbilicus", )"
+                                    R"("organ": "aorta", "probe_orientation": "transverse", "side": "midline"}})");
+  EXPECT_TRUE(sorted.accepts(in_order));
+  EXPECT_FALSE(sorted.accepts(shuffled));
+  EXPECT_TRUE(any.accepts(shuffled));
+  // Optional keys may be left out (execute_robot: force_n, pose), required ones not.
+  EXPECT_TRUE(sorted.accepts(wrap(R"({"name": "execute_robot", "arguments": {"purpose": "scan", "speed_mm_s": 20, "target": "trajectory"}})")));
+  ToolCallGrammar::State st = sorted.initial();
+  ASSERT_TRUE(sorted.feed(st, std::string(R"(<think>x</think><tool>{"name": "plan_trajectory", "arguments": {"end": "umbilicus", )")));
+  ToolCallGrammar::State skip = st;
+  EXPECT_FALSE(sorted.feed(skip, std::string(R"("side")")));  // would skip the required organ and probe_orientation
+  EXPECT_TRUE(sorted.feed(st, std::string(R"("organ")")));
+}

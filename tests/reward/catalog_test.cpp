@@ -48,8 +48,9 @@ TEST(Catalog, OpenAiFormHasOnlyFunctionFields) {
 
 TEST(Catalog, ValidationNamesTheArgument) {
   const auto v = catalog().validate(ToolCall{"plan_trajectory", {{"organ", "kidny"}, {"side", "right"}, {"start", "umbilicus"}, {"end", "umbilicus"}}});
-  ASSERT_EQ(v.size(), 2u);  // missing probe_orientation, bad organ
-  std::string all = v[0].message + " | " + v[1].message;
+  ASSERT_EQ(v.size(), 3u);  // missing probe_orientation, bad organ, start == end (x-distinct)
+  std::string all = v[0].message + " | " + v[1].message + " | " + v[2].message;
+  EXPECT_NE(all.find("arguments 'start' and 'end' must differ, both are \"umbilicus\""), std::string::npos) << all;
   EXPECT_NE(all.find("argument 'probe_orientation' is required"), std::string::npos) << all;
   EXPECT_NE(all.find("argument 'organ' is 'kidny'"), std::string::npos) << all;
   EXPECT_NE(all.find("did you mean 'kidney'"), std::string::npos) << all;
@@ -57,6 +58,21 @@ TEST(Catalog, ValidationNamesTheArgument) {
             std::string::npos);
   EXPECT_NE(catalog().validate(ToolCall{"voice_guidance", {{"instruction", "breath_hold"}, {"message", 5}}})[0].message.find("must be a string"),
             std::string::npos);
+}
+
+TEST(Catalog, XDistinctNamesDefinedPropertiesAndIsEnforcedOnlyWhenAllArePresent) {
+  std::string s = kMinimal;
+  const std::string two = R"("properties": {"s": {"type": "string"}, "t": {"type": "string"}}, "x-distinct": ["s", "t"]})";
+  const size_t at = s.find(R"("properties": {"s": {"type": "string"}}})");
+  const std::string ok = std::string(s).replace(at, std::string(R"("properties": {"s": {"type": "string"}}})").size(), two);
+  EXPECT_EQ(load_error(ok), "");
+  const ToolCatalog c = ToolCatalog::from_document(parse_json_document(ok, "cat.json"));
+  EXPECT_EQ(c.validate(ToolCall{"stop", {{"s", "a"}, {"t", "b"}}}).size(), 0u);
+  EXPECT_EQ(c.validate(ToolCall{"stop", {{"s", "a"}}}).size(), 0u);
+  ASSERT_EQ(c.validate(ToolCall{"stop", {{"s", "a"}, {"t", "a"}}}).size(), 1u);
+  EXPECT_NE(load_error(std::string(ok).replace(ok.find(R"(["s", "t"])"), 10, R"(["s", "u"])")).find("x-distinct property 'u' is not defined"),
+            std::string::npos);
+  EXPECT_NE(load_error(std::string(ok).replace(ok.find(R"(["s", "t"])"), 10, R"(["s"])")).find("at least two"), std::string::npos);
 }
 
 TEST(Catalog, MinimalCatalogLoads) { EXPECT_EQ(load_error(kMinimal), ""); }

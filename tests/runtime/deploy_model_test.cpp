@@ -16,6 +16,7 @@
 #include "guidelines/handbook.h"
 #include "model/checkpoint.h"
 #include "model/runtime.h"
+#include "model/tool_constraint.h"
 #include "reward/protocol.h"
 #include "runtime/bundle.h"
 #include "runtime/bundle_model.h"
@@ -159,6 +160,58 @@ TEST(DeployModel, TheThinkCapLeavesTheCallRoomInTheTokenBudget) {
     const ParsedResponse p = parse_response(r, &hb.catalog);
     EXPECT_TRUE(p.valid()) << r;
     EXPECT_LE(r.find("</think>"), std::string("<think>").size() + 12) << r;
+  }
+}
+
+// Context-restricted arguments: every organ, side, landmark and contact threshold a random model's calls use is
+// one the guideline states, over many held-out prompts (with the restriction off, some are not: the test can
+// fail). The policy gets plan_trajectory and adjust_contact alone, so every valid call carries such arguments.
+TEST(DeployModel, ContextRestrictedEnumsKeepEveryNamedArgumentToTheGuidelinesNames) {
+  const Bundle b = open_bundle(fixture().random_bundle);
+  const Handbook hb = Handbook::load(b.handbook_dir());
+  json plan_only = json::array();
+  for (const auto& t : hb.catalog.openai_tools())
+    if (t["function"]["name"] == "plan_trajectory" || t["function"]["name"] == "adjust_contact") plan_only.push_back(t);
+  std::vector<PromptInput> prompts;
+  for (const Guideline* g : hb.split("heldout"))
+    for (const std::string& q : g->queries) prompts.push_back({q, g->render(), {}});
+  auto count = [&](const std::vector<std::string>& keys, int* named, int* checked) {
+    ModelPolicyOptions mo;
+    mo.chat_template = b.chat_template;
+    mo.max_new_tokens = 160;
+    mo.max_think_chars = 8;
+    mo.context_enum_keys = keys;
+    const std::vector<std::string> out = ModelPolicy(b.model_dir(), plan_only, mo).respond_batch(prompts);
+    for (size_t i = 0; i < out.size(); ++i) {
+      const ParsedResponse p = parse_response(out[i], &hb.catalog);
+      if (!p.valid()) continue;
+      for (const std::string& k : ModelPolicyOptions::default_context_enum_keys())
+        if (p.call->arguments.contains(k)) {
+          ++*checked;
+          *named += model::context_states_value(prompts[i].guideline, p.call->arguments[k]);
+        }
+    }
+  };
+  int named = 0, checked = 0;
+  count(ModelPolicyOptions::default_context_enum_keys(), &named, &checked);
+  EXPECT_GE(checked, 3 * int(prompts.size()));  // every valid call has at least three
+  EXPECT_EQ(named, checked);
+  int free_named = 0, free_checked = 0;
+  count({}, &free_named, &free_checked);
+  EXPECT_GE(free_checked, 20);
+  EXPECT_LT(free_named, free_checked);  // the premise: unrestricted, a random model names other values
+}
+
+// The restriction is only sound if the guideline states every value its own calls use for those arguments.
+TEST(DeployModel, EveryGuidelineStatesTheValuesOfItsContextRestrictedArguments) {
+  for (const Guideline* gp : handbook().split("all")) {
+    const Guideline& g = *gp;
+    const std::string text = g.render();
+    for (const GuidelineStep& s : g.steps)
+      for (const std::string& k : ModelPolicyOptions::default_context_enum_keys())
+        if (s.call.arguments.contains(k))
+          EXPECT_TRUE(model::context_states_value(text, s.call.arguments[k]))
+              << g.id << " step " << s.id << ": " << k << " = " << s.call.arguments[k];
   }
 }
 
