@@ -5,6 +5,7 @@
 #include "app/commands.h"
 #include "common/error.h"
 #include "common/files.h"
+#include "common/text.h"
 #include "eval/copy_probe.h"
 #include "eval/evaluate.h"
 #include "eval/model_policy.h"
@@ -12,7 +13,7 @@
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
-#include "common/text.h"
+#include "runtime/bundle_model.h"
 #include "runtime/expert.h"
 #include "trainer/base.h"
 
@@ -58,7 +59,7 @@ void register_eval(CLI::App& app) {
   static CLI::Option* steps_opt = e->add_option("--max-episode-steps", opt.max_episode_steps, "Step limit of a closed-loop episode (0 = the guideline's worst case: the longest walk its annotations allow)")->check(CLI::Range(0, 1000));
   static CLI::Option* tokens_opt = e->add_option("--max-new-tokens", max_new_tokens, "Generation limit per step")->check(CLI::Range(16, 100000));
   static CLI::Option* think_opt = e->add_option("--max-think-chars", max_think_chars, "Constrained decoding: think characters after which only </think> may follow (the call then fits the token budget)")->check(CLI::Range(0, 100000));
-  e->add_option("--context-enums", context_enums, "Constrained decoding: arguments that take only values the guideline states — default (" +
+  static CLI::Option* ctx_opt = e->add_option("--context-enums", context_enums, "Constrained decoding: arguments that take only values the guideline states — default (" +
                 text::join(ModelPolicyOptions::default_context_enum_keys(), ",") + "), names (the string ones), none, or a comma-separated list");
   e->add_flag("--any-key-order", any_key_order, "Constrained decoding: let the arguments' keys come in any order (default: sorted, as the training targets)");
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
@@ -66,9 +67,11 @@ void register_eval(CLI::App& app) {
   e->add_option("--out", out, "Output directory (eval.json, eval.md, steps.csv, episodes.jsonl, PNGs)")->required();
   e->callback([] {
     ModelPolicyOptions mo;
+    ModelPolicyOptions from_bundle;  // the bundle run's grounded-decoding settings
     std::string hb_dir = handbook_dir();
     if (!bundle_dir.empty()) {  // exactly what `russ run --bundle` drives (runtime/bundle.h)
       const rt::Bundle b = rt::open_bundle(bundle_dir);
+      rt::apply_decoding_settings(b, from_bundle);
       model_dir = b.model_dir();
       hb_dir = b.handbook_dir();
       mo.chat_template = b.chat_template;
@@ -77,6 +80,10 @@ void register_eval(CLI::App& app) {
       if (think_opt->count() == 0) max_think_chars = b.eval_setting("max_think_chars", max_think_chars);
     }
     const Handbook hb = Handbook::load(hb_dir);
+    const std::vector<std::string> unknown = model::unknown_argument_keys(hb.catalog.openai_tools(), parse_context_enums(context_enums));
+    if (!unknown.empty())
+      fail("--context-enums: '" + unknown.front() + "' is no argument of any tool in " + hb_dir + "/tools.json",
+           "use default, names, none or argument names such as organ,start,end");
     std::unique_ptr<rt::Policy> policy;
     ModelPolicy* model = nullptr;
     if (expert) {
@@ -86,8 +93,8 @@ void register_eval(CLI::App& app) {
       mo.constrained = !unconstrained;
       mo.max_new_tokens = max_new_tokens;
       mo.max_think_chars = max_think_chars;
-      mo.context_enum_keys = parse_context_enums(context_enums);
-      mo.sorted_keys = !any_key_order;
+      mo.context_enum_keys = bundle_dir.empty() || ctx_opt->count() ? parse_context_enums(context_enums) : from_bundle.context_enum_keys;
+      mo.sorted_keys = bundle_dir.empty() || any_key_order ? !any_key_order : from_bundle.sorted_keys;
       mo.adapter_dir = adapter;
       auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
       model = m.get();

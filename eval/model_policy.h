@@ -38,13 +38,8 @@ struct ModelPolicyOptions {
   // handbook states each value its calls use for these keys (test
   // DeployModel.EveryGuidelineStatesTheValuesOfItsContextRestrictedArguments).
   std::vector<std::string> context_enum_keys = default_context_enum_keys();
-  static std::vector<std::string> default_context_enum_keys() {
-    return {"organ", "side", "start", "end", "probe_orientation", "pose", "instruction",  // names
-            "speed_mm_s", "force_n", "min_confidence", "force_step_n", "max_force_n", "tolerance_mm", "max_shift_mm", "duration_s"};
-  }
-  static std::vector<std::string> name_context_enum_keys() {  // the names only
-    return {"organ", "side", "start", "end", "probe_orientation", "pose", "instruction"};
-  }
+  static std::vector<std::string> default_context_enum_keys() { return model::default_context_keys(); }
+  static std::vector<std::string> name_context_enum_keys() { return model::name_context_keys(); }
   ChatTemplateConfig chat_template;  // must match the training data's template
   std::string adapter_dir;           // optional PEFT adapter on top of the model directory
 };

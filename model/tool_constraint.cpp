@@ -519,6 +519,30 @@ std::vector<nlohmann::json> context_numbers(std::string_view context) {
   return out;
 }
 
+std::vector<std::string> name_context_keys() {
+  return {"organ", "side", "start", "end", "probe_orientation", "pose", "instruction"};
+}
+
+std::vector<std::string> default_context_keys() {
+  std::vector<std::string> k = name_context_keys();
+  for (const char* n : {"speed_mm_s", "force_n", "min_confidence", "force_step_n", "max_force_n", "tolerance_mm", "max_shift_mm", "duration_s"})
+    k.push_back(n);
+  return k;
+}
+
+std::vector<std::string> unknown_argument_keys(const nlohmann::json& tools, const std::vector<std::string>& keys) {
+  std::vector<std::string> out;
+  for (const std::string& k : keys) {
+    bool found = false;
+    for (const auto& e : tools) {
+      const nlohmann::json& fn = e.contains("function") ? e["function"] : e;
+      found |= fn.contains("parameters") && fn["parameters"].contains("properties") && fn["parameters"]["properties"].contains(k);
+    }
+    if (!found) out.push_back(k);
+  }
+  return out;
+}
+
 bool context_names_value(std::string_view context, std::string_view value) {
   return text::names_identifier(std::string(context), std::string(value));
 }

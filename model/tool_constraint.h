@@ -114,6 +114,14 @@ nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::strin
 // The numbers `context` states, in order, each once: digit runs (with an optional fraction) that do not start
 // inside a word ("t12", "rib8") — integers as JSON integers, the rest as doubles.
 std::vector<nlohmann::json> context_numbers(std::string_view context);
+// The arguments of the handbook catalog that decoding grounds in the retrieved guideline by default: the names
+// (organ, side, landmarks, orientation, pose, instruction) and the numbers (speeds, forces, thresholds,
+// durations). The guideline validator requires every call value to be stated in its step's text
+// (guidelines/guideline.cpp), so grounding never excludes a guideline's own value.
+std::vector<std::string> default_context_keys();
+std::vector<std::string> name_context_keys();  // the string ones only
+// The keys that are no argument of any tool in `tools` (a typo would otherwise ground nothing, silently).
+std::vector<std::string> unknown_argument_keys(const nlohmann::json& tools, const std::vector<std::string>& keys);
 // Whether `context` names `value` in the sense above.
 bool context_names_value(std::string_view context, std::string_view value);
 // A string: context_names_value; a number: one of context_numbers (equal as numbers); anything else: false.

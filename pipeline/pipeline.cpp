@@ -40,6 +40,8 @@ void read_config(ConfigReader& r, EvalStageConfig& c) {
   r.optional("max_episode_steps", e.max_episode_steps);
   r.optional("max_new_tokens", c.max_new_tokens);
   r.optional("max_think_chars", c.max_think_chars);
+  r.optional("context_enums", c.context_enums);
+  r.optional("sorted_keys", c.sorted_keys);
   r.optional("batch_size", e.batch_size);
   r.one_of("closed_loop", e.closed_loop, {"parallel", "lockstep"});
   r.optional("workers", e.workers);
@@ -94,8 +96,9 @@ json to_json(const PipelineConfig& c) {
           {"eval",
            {{"split", e.split}, {"step_seeds", e.step_seeds}, {"max_steps_per_guideline", e.max_steps_per_guideline},
             {"success_seeds", e.success_seeds}, {"first_seed", e.first_seed}, {"max_episode_steps", e.max_episode_steps},
-            {"max_new_tokens", c.eval.max_new_tokens}, {"max_think_chars", c.eval.max_think_chars}, {"batch_size", e.batch_size}, {"closed_loop", e.closed_loop},
-            {"workers", e.workers}, {"expert", c.eval.expert}}}};
+            {"max_new_tokens", c.eval.max_new_tokens}, {"max_think_chars", c.eval.max_think_chars},
+            {"context_enums", c.eval.context_enums}, {"sorted_keys", c.eval.sorted_keys}, {"batch_size", e.batch_size},
+            {"closed_loop", e.closed_loop}, {"workers", e.workers}, {"expert", c.eval.expert}}}};
   if (!c.base_continue_config.empty()) j["base_continue_config"] = c.base_continue_config;  // absent before it existed
   return j;
 }
@@ -182,6 +185,8 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
     ModelPolicyOptions mo;
     mo.max_new_tokens = ec.max_new_tokens;
     mo.max_think_chars = ec.max_think_chars;
+    mo.context_enum_keys = ec.context_enums;
+    mo.sorted_keys = ec.sorted_keys;
     mo.chat_template = tmpl;
     auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
     model = m.get();
@@ -192,7 +197,8 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
   const EvalRun run = evaluate_policy(hb, *policy, ec.run);
   const EvalOptions& eo = ec.run;
   json extra = {{"policy", policy->name()}, {"constrained", true}, {"max_new_tokens", ec.max_new_tokens},
-                {"max_think_chars", ec.max_think_chars}, {"step_seeds", eo.step_seeds},
+                {"max_think_chars", ec.max_think_chars}, {"context_enum_keys", ec.context_enums},
+                {"sorted_keys", ec.sorted_keys}, {"step_seeds", eo.step_seeds},
                 {"success_seeds", eo.success_seeds}, {"first_seed", eo.first_seed}, {"batch_size", eo.batch_size},
                 {"closed_loop", eo.closed_loop}, {"workers", eo.workers}, {"wall_s", seconds_since(t0)}};
   if (model) extra["generation"] = model->generation_stats();
@@ -221,6 +227,9 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
   write_file_atomic(run + "/config.json", resolved.dump(2) + "\n");
   StageState state(run + "/state.json");
   const Handbook hb = Handbook::load(opt.handbook_dir);
+  for (const std::string& k : model::unknown_argument_keys(hb.catalog.openai_tools(), cfg.eval.context_enums))
+    fail(Location{run + "/config.json", 0, 0, "/eval/context_enums"},
+         "'" + k + "' is no argument of any tool in " + opt.handbook_dir + "/tools.json", "name tool arguments such as organ, start, end");
 
   auto stage = [&](const std::string& name, const std::function<json()>& body) {
     if (state.done(name)) {

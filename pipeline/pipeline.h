@@ -23,6 +23,7 @@
 
 #include "common/config.h"
 #include "eval/evaluate.h"
+#include "model/tool_constraint.h"
 
 namespace russ {
 
@@ -36,6 +37,9 @@ struct EvalStageConfig {
   }();
   int max_new_tokens = 200;
   int max_think_chars = 320;  // ModelPolicyOptions::max_think_chars (eval/model_policy.h)
+  // ModelPolicyOptions::context_enum_keys / sorted_keys: decoding grounded in the retrieved guideline.
+  std::vector<std::string> context_enums = model::default_context_keys();
+  bool sorted_keys = true;
   bool expert = true;  // also evaluate the expert (the ceiling)
 };
 void read_config(ConfigReader& r, EvalStageConfig& c);

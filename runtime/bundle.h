@@ -44,6 +44,11 @@ struct Bundle {
     const auto it = manifest.find("eval_settings");
     return it != manifest.end() && it->is_object() && it->contains(key) && (*it)[key].is_number_integer() ? (*it)[key].get<int>() : fallback;
   }
+  // The same for any JSON value (null when the run did not record it).
+  nlohmann::json eval_setting_json(const std::string& key) const {
+    const auto it = manifest.find("eval_settings");
+    return it != manifest.end() && it->is_object() && it->contains(key) ? (*it)[key] : nlohmann::json();
+  }
 };
 
 // Verifies every file against the manifest (throws russ::Error listing each mismatch) and reads it.

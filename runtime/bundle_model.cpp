@@ -7,12 +7,23 @@
 
 namespace russ::rt {
 
+void apply_decoding_settings(const Bundle& b, ModelPolicyOptions& mo) {
+  const nlohmann::json keys = b.eval_setting_json("context_enums"), sorted = b.eval_setting_json("sorted_keys");
+  if (keys.is_array()) {
+    mo.context_enum_keys.clear();
+    for (const auto& k : keys)
+      if (k.is_string()) mo.context_enum_keys.push_back(k.get<std::string>());
+  }
+  if (sorted.is_boolean()) mo.sorted_keys = sorted.get<bool>();
+}
+
 std::unique_ptr<ModelPolicy> bundle_policy(const Bundle& b, const ToolCatalog& catalog, bool constrained, int max_new_tokens) {
   ModelPolicyOptions mo;
   mo.constrained = constrained;
   mo.max_new_tokens = max_new_tokens;
   mo.chat_template = b.chat_template;
   mo.max_think_chars = b.eval_setting("max_think_chars", mo.max_think_chars);  // as the run's evaluation decoded
+  apply_decoding_settings(b, mo);
   return std::make_unique<ModelPolicy>(b.model_dir(), catalog.openai_tools(), mo);
 }
 

@@ -16,6 +16,11 @@
 
 namespace russ::rt {
 
+// The grounded-decoding settings the run's evaluation used (eval_settings "context_enums", "sorted_keys"), where
+// recorded; a bundle from before they were recorded keeps ModelPolicyOptions' defaults.
+void apply_decoding_settings(const Bundle& b, ModelPolicyOptions& mo);
+
+// The bundle's merged model as the agent's policy, decoding as the run's evaluation did.
 std::unique_ptr<ModelPolicy> bundle_policy(const Bundle& b, const ToolCatalog& catalog, bool constrained = true,
                                            int max_new_tokens = 320);
 

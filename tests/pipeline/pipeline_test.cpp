@@ -188,6 +188,9 @@ TEST(Pipeline, BadConfigsNameTheField) {
   EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"max_think_chars": -5}})")
                 .find("max_think_chars"),
             std::string::npos);
+  EXPECT_NE(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"context_enums": "organ"}})")
+                .find("context_enums"),
+            std::string::npos);
   EXPECT_EQ(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"max_episode_steps": 0}})"), "accepted")
       << "0 = each guideline's worst case";
 }

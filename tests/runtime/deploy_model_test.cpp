@@ -227,7 +227,37 @@ int run_russ(const std::string& args, std::string* output) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
+// An SFT-style run directory under `root` (the random bundle's model as RUN/sft/model, RUN/config.json with this
+// "eval" block) and the options that export it to root/bundle.
+ExportOptions sft_run_export(const std::string& root, const json& eval) {
+  const std::string run = root + "/run";
+  fs::create_directories(run + "/sft");
+  fs::copy(open_bundle(fixture().random_bundle).model_dir(), run + "/sft/model", fs::copy_options::recursive);
+  write_file_atomic(run + "/sft/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
+  write_file_atomic(run + "/config.json", json{{"eval", eval}}.dump());
+  ExportOptions xo;
+  xo.run_dir = run;
+  xo.out_dir = root + "/bundle";
+  xo.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+  return xo;
+}
+
 }  // namespace
+
+// The grounded-decoding settings of the run's evaluation travel in the bundle and come back as policy options; a
+// bundle without them keeps the defaults.
+TEST(DeployModel, BundlesCarryTheRunsGroundedDecodingSettings) {
+  const ExportOptions xo = sft_run_export(temp_dir("decoding"), {{"context_enums", {"organ", "start"}}, {"sorted_keys", false}});
+  export_bundle(xo);
+  ModelPolicyOptions mo;
+  apply_decoding_settings(open_bundle(xo.out_dir), mo);
+  EXPECT_EQ(mo.context_enum_keys, (std::vector<std::string>{"organ", "start"}));
+  EXPECT_FALSE(mo.sorted_keys);
+  ModelPolicyOptions defaults;
+  apply_decoding_settings(open_bundle(fixture().random_bundle), defaults);  // exported without eval settings
+  EXPECT_EQ(defaults.context_enum_keys, ModelPolicyOptions::default_context_enum_keys());
+  EXPECT_TRUE(defaults.sorted_keys);
+}
 
 // The commands themselves: a bundle exported from the pipeline layout whose eval used 4 steps and 48 new
 // tokens; `russ eval --bundle` and `russ run --bundle --guideline` (no limits given: both take the run's eval
@@ -235,15 +265,7 @@ int run_russ(const std::string& args, std::string* output) {
 // guideline and seed: success, steps, failure and the sequence of tools.
 TEST(DeployModel, RussRunWithABundleReproducesRussEvalEpisodeForEpisode) {
   const std::string root = temp_dir("cli");
-  const std::string run = root + "/run";
-  fs::create_directories(run + "/sft");
-  fs::copy(open_bundle(fixture().random_bundle).model_dir(), run + "/sft/model", fs::copy_options::recursive);
-  write_file_atomic(run + "/sft/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
-  write_file_atomic(run + "/config.json", json{{"eval", {{"max_episode_steps", 4}, {"max_new_tokens", 48}, {"first_seed", 700}}}}.dump());
-  ExportOptions xo;
-  xo.run_dir = run;
-  xo.out_dir = root + "/bundle";
-  xo.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+  const ExportOptions xo = sft_run_export(root, {{"max_episode_steps", 4}, {"max_new_tokens", 48}, {"first_seed", 700}});
   const json m = export_bundle(xo);
   ASSERT_EQ(m["model"]["eval"]["status"], "missing");
   const std::vector<const Guideline*> gs = {handbook().split("heldout")[0], handbook().split("heldout")[1]};
