@@ -94,7 +94,7 @@ void register_eval(CLI::App& app) {
       mo.max_new_tokens = max_new_tokens;
       mo.max_think_chars = max_think_chars;
       mo.context_enum_keys = bundle_dir.empty() || ctx_opt->count() ? parse_context_enums(context_enums) : from_bundle.context_enum_keys;
-      mo.sorted_keys = bundle_dir.empty() || any_key_order ? !any_key_order : from_bundle.sorted_keys;
+      mo.sorted_keys = !any_key_order && (bundle_dir.empty() || from_bundle.sorted_keys);
       mo.adapter_dir = adapter;
       auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
       model = m.get();

@@ -22,6 +22,7 @@ void register_pipeline(CLI::App& app) {
       return;
     }
     opt.handbook_dir = handbook_dir();
+    opt.config_file = config;
     run_pipeline(cfg, opt);
   });
   auto* r = p->add_subcommand("report", "Rewrite RUN_DIR/report.md (Table 1 with our rows, stage times, plots)");

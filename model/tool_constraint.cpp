@@ -226,7 +226,7 @@ bool ToolCallGrammar::finish_child(State& s) const {
                              : v.type == Node::Enum ? kEnum
                              : v.type == Node::String ? kStr
                                                       : kNum;
-        const uint64_t taken = p.taken;  // copy before push: the stack may not move, but stay explicit
+        const uint64_t taken = p.taken;  // literals the other x-distinct properties took
         const bool distinct = (n.distinct >> p.key) & 1;
         push(s, kind, n.key_nodes[p.key]);
         if (distinct) {  // exclude the literals other x-distinct properties already took

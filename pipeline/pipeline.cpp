@@ -220,16 +220,17 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
   PipelineConfig cfg = cfg_in;
   if (!opt.out.empty()) cfg.out = opt.out;
   const std::string run = fs::absolute(cfg.out).lexically_normal().string();
+  // Checked before the run directory is written: a typo would otherwise ground nothing, silently.
+  const Handbook hb = Handbook::load(opt.handbook_dir);
+  for (const std::string& k : model::unknown_argument_keys(hb.catalog.openai_tools(), cfg.eval.context_enums))
+    fail(Location{opt.config_file, 0, 0, "/eval/context_enums"},
+         "'" + k + "' is no argument of any tool in " + opt.handbook_dir + "/tools.json", "name tool arguments such as organ, start, end");
   make_dirs(run);
   json resolved = to_json(cfg);
   resolved["stage_sha256"] = stage_file_hashes(cfg);
   if (file_exists(run + "/config.json")) check_same_config(run + "/config.json", resolved);
   write_file_atomic(run + "/config.json", resolved.dump(2) + "\n");
   StageState state(run + "/state.json");
-  const Handbook hb = Handbook::load(opt.handbook_dir);
-  for (const std::string& k : model::unknown_argument_keys(hb.catalog.openai_tools(), cfg.eval.context_enums))
-    fail(Location{run + "/config.json", 0, 0, "/eval/context_enums"},
-         "'" + k + "' is no argument of any tool in " + opt.handbook_dir + "/tools.json", "name tool arguments such as organ, start, end");
 
   auto stage = [&](const std::string& name, const std::function<json()>& body) {
     if (state.done(name)) {

@@ -62,6 +62,7 @@ nlohmann::json to_json(const PipelineConfig& c);
 struct PipelineOptions {
   std::string out;           // overrides the config's out when not ""
   std::string handbook_dir;  // the handbook every stage uses
+  std::string config_file = "pipeline config";  // where the config came from, for messages
 };
 
 // Runs (or resumes) every stage; returns the run directory.

@@ -41,8 +41,8 @@ struct Bundle {
   // A setting of the run's evaluation (manifest "eval_settings", from RUN/config.json "eval"), else `fallback`:
   // `russ run` and `russ eval --bundle` use them so that an episode is the one the bundle's eval numbers counted.
   int eval_setting(const std::string& key, int fallback) const {
-    const auto it = manifest.find("eval_settings");
-    return it != manifest.end() && it->is_object() && it->contains(key) && (*it)[key].is_number_integer() ? (*it)[key].get<int>() : fallback;
+    const nlohmann::json v = eval_setting_json(key);
+    return v.is_number_integer() ? v.get<int>() : fallback;
   }
   // The same for any JSON value (null when the run did not record it).
   nlohmann::json eval_setting_json(const std::string& key) const {

@@ -193,6 +193,22 @@ TEST(Pipeline, BadConfigsNameTheField) {
             std::string::npos);
   EXPECT_EQ(error_of("{" + ok + R"(, "base_model": ")" + t.base + R"(", "eval": {"max_episode_steps": 0}})"), "accepted")
       << "0 = each guideline's worst case";
+  // An argument no tool has is refused before the run directory is written, naming the file and the field.
+  write_file_atomic(dir + "/typo.json", "{" + ok + R"(, "base_model": ")" + t.base + R"(", "out": ")" + dir +
+                                            R"(/never", "eval": {"context_enums": ["organ", "speed_mms"]}})");
+  PipelineOptions opt;
+  opt.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+  opt.config_file = dir + "/typo.json";
+  try {
+    run_pipeline(load(dir + "/typo.json"), opt);
+    ADD_FAILURE() << "an unknown context_enums key was accepted";
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("typo.json"), std::string::npos) << m;
+    EXPECT_NE(m.find("/eval/context_enums"), std::string::npos) << m;
+    EXPECT_NE(m.find("'speed_mms' is no argument of any tool"), std::string::npos) << m;
+  }
+  EXPECT_FALSE(fs::exists(dir + "/never"));
 }
 
 }  // namespace
