@@ -79,7 +79,7 @@ ScanOutcome run_sim_scan(const Handbook& hb, const Guideline& g, uint64_t seed, 
       for (const Detection& c : cands[fi])
         if (c.found && lab && c.line >= 0 && c.sample >= 0)
           all.push_back({{"area_mm2", int(c.area_mm2)}, {"prior_mm", int(c.prior_mm)},
-                         {"noise", std::round(c.noise_fraction * 100) / 100}, {"label", sim::organ_name(sim::Organ((*lab)[size_t(c.line) * f.samples + c.sample]))}});
+                         {"noise", std::round(c.noise_fraction * 100) / 100}, {"contrast", std::round(c.border_contrast * 1000) / 1000}, {"label", sim::organ_name(sim::Organ((*lab)[size_t(c.line) * f.samples + c.sample]))}});
       diag.push_back({{"frame", f.id}, {"candidates", all}, {"target_elevation_mm", int(std::lround(best_el * 1e3))},
                       {"target_lateral_mm", int(std::lround(best_lat * 1e3))}, {"target_depth_mm", int(std::lround(best_dep * 1e3))}, {"found", d.found}, {"area_mm2", int(d.area_mm2)}, {"lateral_mm", int(d.lateral_mm)},
                       {"depth_mm", int(d.depth_mm)}, {"prior_mm", int(d.prior_mm)}, {"label_under_centroid", under}, {"true_visible_mm2", int(t.visible_mm2)},

@@ -27,7 +27,12 @@ OrganAppearance organ_appearance(const std::string& o) {
   else if (o == "aorta" || o == "ivc") anechoic(50, 4000, 30, 150);
   else if (o == "portal_vein") anechoic(15, 2500, 20, 150), a.off_spine = true, a.max_thickness_mm = 18;
   else if (o == "common_iliac_artery") anechoic(15, 2500, 20, 150);
-  else if (o == "kidney") band(0.14, 0.36, 400, 9000, 25, 150), a.fill_holes = true;
+  // Kidney: cortex in the hypoechoic band, the bright sinus filled in; parenchyma is a solid with speckle on
+  // all but a few of its samples (at most 21 % at the noise floor over the kidney sections of 120 flank
+  // examinations, docs/notes/issue-3.md session 8); it is outlined by its perirenal fat: at least an 8 dB
+  // step (0.16 of the 50 dB display) across its border, more than any soft-tissue interface without fat.
+  else if (o == "kidney")
+    band(0.14, 0.36, 400, 9000, 25, 150), a.fill_holes = true, a.max_noise_fraction = 0.25, a.min_border_contrast = 0.16;
   else if (o == "liver") band(0.33, 0.48, 1000, 40000, 10, 150);
   else if (o == "spleen") band(0.37, 0.53, 400, 15000, 15, 150);
   else if (o == "pancreas") band(0.52, 0.68, 60, 4000, 30, 150);
@@ -170,6 +175,33 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
     }
   }
   for (int l = 1; l < n; ++l) near_area[l] = acc[l].area - far[l].area;
+  // Step across each component's border (min_border_contrast): at every border pixel, the smoothed value just
+  // beyond the smoothing box outside the component minus the value as far inside it. Border on the edges of
+  // the field, beside unusable lines, beyond the end of the signal or against something darker than the band
+  // (a shadow, fluid, no echo) says nothing about the organ's own outline and is not measured.
+  std::vector<double> step_sum(n, 0.0);
+  std::vector<int> step_n(n, 0);
+  if (ap.min_border_contrast > 0) {
+    const int oi = ap.smooth_lines / 2 + 1, ok = ap.smooth_samples / 2 + 2;
+    const int dirs[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+    for (int i = 0; i < N; ++i)
+      for (int k = near; k < S; ++k) {
+        const int l = labels.at<int>(k, i);
+        if (l == 0) continue;
+        for (const auto& dd : dirs) {
+          const int ni = i + dd[0], nk = k + dd[1];
+          if (ni < 0 || ni >= N || nk < near || nk >= S || labels.at<int>(nk, ni) == l) continue;
+          const int xi = i + dd[0] * oi, xk = k + dd[1] * ok;
+          if (xi < 0 || xi >= N || xk < near || xk >= S || !usable[xi] || xk > signal_end[xi]) continue;
+          const float outside = sm.at<float>(xk, xi);
+          if (outside < ap.lo) continue;
+          const int yi = i - dd[0] * oi, yk = k - dd[1] * ok;
+          const bool in = yi >= 0 && yi < N && yk >= near && yk < S && labels.at<int>(yk, yi) == l;
+          step_sum[l] += outside - (in ? sm.at<float>(yk, yi) : sm.at<float>(k, i));
+          ++step_n[l];
+        }
+      }
+  }
   // Local thickness of each component: the largest, over its pixels, of the shorter of the radial and the
   // lateral run through the pixel (a tube of diameter d gives about d, or d·√2 when cut diagonally).
   std::vector<double> thickness(n, 0.0);
@@ -207,6 +239,8 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
     if (near_area[l] > 1e-9 && acc[l].area <= kMaxVesselSection) continue;  // a great vessel
     if (thickness[l] > ap.max_thickness_mm) continue;                       // too wide for the vessel
     const Acc& c = near_area[l] > 1e-9 ? far[l] : acc[l];
+    const double step = step_n[l] > 0 ? step_sum[l] / step_n[l] : 0;
+    if (ap.min_border_contrast > 0 && step < ap.min_border_contrast) continue;  // not outlined
     if (c.area < ap.min_area_mm2 || c.area > ap.max_area_mm2) continue;
     if (c.noise < ap.min_noise_fraction * c.area || c.noise > ap.max_noise_fraction * c.area) continue;
     const double dep = c.dep / c.area, lat = c.lat / c.area;
@@ -229,6 +263,7 @@ std::vector<Detection> segment_candidates(const UltrasoundFrame& f, const std::s
     d.position = c.pos / c.area;
     d.line = cl, d.sample = ck;
     d.noise_fraction = c.noise / c.area;
+    d.border_contrast = step;
     out.push_back(d);
   }
   std::stable_sort(out.begin(), out.end(), [](const Detection& x, const Detection& y) { return x.score > y.score; });

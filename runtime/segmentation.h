@@ -34,6 +34,12 @@ struct OrganAppearance {
   // Bowel (gut wall): a section's centre is its wall or its echogenic content. A ring of hypoechoic samples
   // around an echo-free centre is the blurred wall of a vessel or another fluid lumen.
   bool echogenic_centre = false;
+  // Kidney: smallest mean step in smoothed display value across the component's border, outside minus
+  // inside (0: not checked). A kidney section is outlined by its echogenic perirenal fat, 18 dB brighter
+  // than the cortex; a hypoechoic stretch of body-wall muscle or attenuated viscera is set off from its
+  // surroundings only by soft-tissue differences of 5–7 dB, or by none where its edge is just the band's
+  // threshold crossing a slow gradient.
+  double min_border_contrast = 0;
 };
 // Appearance prior of a catalog organ; throws russ::Error for an unknown one.
 OrganAppearance organ_appearance(const std::string& organ);
@@ -49,6 +55,7 @@ struct Detection {
   double score = 0;                 // ranking among a frame's candidates: large, then central
   double prior_mm = -1;             // distance to where the population atlas puts the organ (-1: not checked)
   double noise_fraction = 0;        // share of the component's raw samples at the noise floor (no echo at all)
+  double border_contrast = 0;       // mean step across the measurable border (when min_border_contrast is set)
 };
 
 // Every component of the frame that fits the organ's appearance, best score first; one not-found detection

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 #include "common/error.h"
 #include "runtime/confidence_map.h"
@@ -416,22 +417,26 @@ ToolResult ToolBox::refine_trajectory(const json& a) {
     // view. The first move goes toward where the population atlas expects the organ in this body (for the
     // breathing state of the sweep), or to one side when the atlas puts it in the swept planes already; the
     // second goes on toward the atlas position while it is still beside the planes, else to the other side
-    // of the first plan. Two moves per plan; shadowing is a window problem, not a miss.
-    if (!shadowing && state_.body && !state_.nodes.empty() && state_.search_moves < 2 && max_shift > 0) {
+    // of the first plan. Two moves per plan. Shadowing is a window problem, not a miss, so a shadowed sweep
+    // only gets the informed move toward the atlas position (a flank sweep between the ribs whose planes pass
+    // beside the kidney); the blind moves to either side are left to unshadowed sweeps.
+    std::optional<Vec3> expected;
+    double el = 0;
+    constexpr double kOnPlaneMm = 5;
+    if (state_.body) expected = atlas_organ_position(atlas_, *state_.body, key, state_.last_sweep_breath);
+    if (expected) {
+      // Signed elevation distance of the expected centre from the nearest waypoint's image plane.
+      double dmin = 1e9;
+      for (const Waypoint& w : state_.trajectory.waypoints) {
+        const double d = (w.surface_point - *expected).norm();
+        if (d < dmin) dmin = d, el = (*expected - w.surface_point).dot(w.pose.R.col(1)) * 1e3;
+      }
+    }
+    const bool toward_atlas = expected && std::abs(el) >= kOnPlaneMm && (state_.search_moves == 0 || el * state_.search_shift_mm > 0);
+    if ((!shadowing || toward_atlas) && state_.body && !state_.nodes.empty() && state_.search_moves < 2 && max_shift > 0) {
       double m = 0;
       std::string why;
-      const auto expected = atlas_organ_position(atlas_, *state_.body, key, state_.last_sweep_breath);
-      double el = 0;
-      if (expected) {
-        // Signed elevation distance of the expected centre from the nearest waypoint's image plane.
-        double dmin = 1e9;
-        for (const Waypoint& w : state_.trajectory.waypoints) {
-          const double d = (w.surface_point - *expected).norm();
-          if (d < dmin) dmin = d, el = (*expected - w.surface_point).dot(w.pose.R.col(1)) * 1e3;
-        }
-      }
-      constexpr double kOnPlaneMm = 5;
-      if (expected && std::abs(el) >= kOnPlaneMm && (state_.search_moves == 0 || el * state_.search_shift_mm > 0)) {
+      if (toward_atlas) {
         m = std::clamp(el, -max_shift, max_shift);
         why = "toward where the " + organ + " usually lies (" + num(std::abs(el), 0) + " mm beside the image plane)";
       } else if (state_.search_moves == 0) {

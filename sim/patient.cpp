@@ -408,6 +408,40 @@ void Patient::empty_bladder() {
       sh.e = Ellipsoid::make(sh.e.center + Vec3(0, -0.02, -0.01), Vec3(0.012, 0.008, 0.005), sh.e.axes);
 }
 
+void Patient::displace_right_kidney(KidneyPlace where) {
+  if (where == KidneyPlace::Fossa) return;
+  // The empty fossa fills with echogenic retroperitoneal fat (the perirenal fat, no longer the kidney's) and
+  // the hepatic flexure of the colon, which falls into it: a loop of bowel content with gas in its lumen.
+  std::vector<Shape> fossa;
+  for (const Shape& sh : shapes_)
+    if (sh.organ == Organ::KidneyRight && sh.tissue == Tissue::PerirenalFat) {
+      Shape f = sh;
+      f.organ = Organ::None;
+      fossa.push_back(f);
+      fossa.push_back({Ellipsoid::make(sh.e.center, Vec3(0.024, 0.035, 0.018), sh.e.axes), Tissue::GutContent,
+                       Organ::Bowel, 13, sh.resp_gain});
+      fossa.push_back({Ellipsoid::make(sh.e.center, Vec3(0.016, 0.028, 0.008), sh.e.axes), Tissue::Gas, Organ::Bowel,
+                       14, sh.resp_gain});
+    }
+  if (where == KidneyPlace::Absent) {
+    shapes_.erase(std::remove_if(shapes_.begin(), shapes_.end(),
+                                 [](const Shape& s) { return s.organ == Organ::KidneyRight && s.tissue != Tissue::Gas; }),
+                  shapes_.end());
+    shapes_.insert(shapes_.end(), fossa.begin(), fossa.end());
+    return;
+  }
+  const Vec3 from = organ_center(Organ::KidneyRight);
+  const Vec3 sacrum = organ_center(Organ::Sacrum);
+  const Vec3 to(-0.045, vertebra_y("S1") - 0.015, sacrum.z() + 0.045);
+  const Mat3 R = axis_angle(Vec3::UnitY(), -1.5707963267948966);  // the medial hilum turns anterior
+  for (Shape& sh : shapes_) {
+    if (sh.organ != Organ::KidneyRight || sh.tissue == Tissue::Gas) continue;
+    sh.e = Ellipsoid::make(to + R * (sh.e.center - from) * 0.85, sh.e.radii * 0.85, R * sh.e.axes);
+    sh.resp_gain = 0;
+  }
+  shapes_.insert(shapes_.end(), fossa.begin(), fossa.end());
+}
+
 void Patient::remove_obscuring_gas() {
   shapes_.erase(std::remove_if(shapes_.begin(), shapes_.end(), [](const Shape& s) { return s.obscuring && !s.fixed; }),
                 shapes_.end());

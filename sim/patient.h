@@ -17,6 +17,9 @@
 namespace russ::sim {
 
 enum class Position { Supine, Prone, LeftLateral, RightLateral };
+// Where a kidney is: in its renal fossa (the usual case), absent (removed at nephrectomy, or never formed:
+// renal agenesis) or ectopic in the pelvis (a pelvic kidney that did not ascend).
+enum class KidneyPlace { Fossa, Absent, Pelvic };
 const char* position_name(Position p);
 Position position_from_name(const std::string& name);  // throws russ::Error
 
@@ -73,6 +76,11 @@ class Patient {
   // The patient has just voided: the bladder collapses to a slit of about 2 mL behind the pubis, smaller in
   // every plane than the 800 mm2 a visualised bladder needs (the genuinely empty bladder of the guideline).
   void empty_bladder();
+  // The right kidney is not in its fossa, which echogenic retroperitoneal fat fills (the kidney's perirenal
+  // fat ellipsoid, no longer labelled kidney; the hepatorenal recess stays). Absent: the kidney is gone.
+  // Pelvic: a smaller (0.85x), malrotated kidney (hilum anterior) that does not move with respiration, in
+  // front of the right sacral ala beside the iliac vessels, far below every flank window.
+  void displace_right_kidney(KidneyPlace where);
 
  private:
   uint64_t seed_ = 0;

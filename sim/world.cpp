@@ -46,6 +46,17 @@ World::World(uint64_t seed, Position initial, Organ target)
   // Drawn after the draws above (for every target) so that no earlier event changes.
   empty_bladder_ = exam_rng_.bernoulli(0.05) && target == Organ::Bladder;
   if (empty_bladder_) patient_.empty_bladder();
+  // A right kidney that is not in its fossa (1.5 % of right-kidney examinations): absent (1 %: a previous
+  // nephrectomy, or agenesis) or a pelvic kidney (0.5 %). The rates are above the population's (agenesis and
+  // a pelvic kidney are each of the order of one in a thousand; nephrectomy patients are more common in a
+  // referred population), like the other rare events, so that the guideline's give-up path occurs. Neither
+  // flank window nor the turn to the left shows the kidney, so the give-up is right. One draw, after every
+  // draw above (for every target), so that no other examination changes.
+  const double kidney_u = exam_rng_.uniform();
+  if (target == Organ::KidneyRight && kidney_u < 0.015) {
+    right_kidney_ = kidney_u < 0.01 ? KidneyPlace::Absent : KidneyPlace::Pelvic;
+    patient_.displace_right_kidney(right_kidney_);
+  }
   // Start at a random phase of the breathing cycle.
   time_ = rng_.uniform(0, patient_.traits().resp_period_s);
 }

@@ -4,8 +4,12 @@
 // from the world's own stream in call order. Rare per-examination events come from a second stream keyed by
 // (seed, target) so that they are independent across guidelines: a restless patient who cannot keep still
 // even when asked (6 %; they fidget by a few millimetres), a patient who does not manage to turn face down at the first request (12 %), and
-// a target hidden for the whole examination by a fixed gas-filled loop or, over the spine, air trapped
-// under a dressing (1 %) or an empty bladder (5 % of bladder examinations: the patient has just voided) —
+// a target hidden by a fixed gas-filled loop or, over the spine, air trapped under a dressing (1 %; the
+// pocket covers the approach of the initial position only — for bone targets the prone one — so it hides
+// the target for the whole examination when the guideline never changes position, but not, e.g., a right
+// kidney the guideline turns onto the left side to scan through the liver), an empty bladder (5 % of
+// bladder examinations: the patient has just voided) or a right kidney that is not in its fossa (1.5 % of
+// right-kidney examinations: absent after nephrectomy or agenesis, 1 %, or ectopic in the pelvis, 0.5 %) —
 // the examinations that genuinely fail — and bowel gas over targets seen through bowel (7 %, cleared by a
 // change of position).
 #pragma once
@@ -49,6 +53,7 @@ class World {
   bool restless() const { return restless_; }
   bool target_hidden() const { return hidden_; }
   bool bladder_empty() const { return empty_bladder_; }
+  KidneyPlace right_kidney() const { return right_kidney_; }
 
   PatientReply instruct(Instruction ins, double duration_s);
   // Whether the patient moves during a sweep of `frames` frames: the frame index at which, or -1.
@@ -75,6 +80,7 @@ class World {
   bool hidden_ = false;
   bool prone_refusal_ = false;
   bool empty_bladder_ = false;
+  KidneyPlace right_kidney_ = KidneyPlace::Fossa;
   int prone_requests_ = 0;
 };
 

@@ -21,6 +21,12 @@ const Handbook& handbook() {
   static const Handbook hb = Handbook::load(RUSS_DEFAULT_HANDBOOK);
   return hb;
 }
+// The branch keys (step.when.applies, step.then.jump, ...) an examination took.
+std::set<std::string> branch_keys(const ScanOutcome& o) {
+  std::set<std::string> keys;
+  for (const BranchEvent& b : o.branches) keys.insert(b.key());
+  return keys;
+}
 class GarbagePolicy : public Policy {
  public:
   std::string name() const override { return "garbage"; }
@@ -92,9 +98,25 @@ TEST(Expert, SearchesBesideThePlanesAndGivesUpOnAnEmptyBladder) {
   const ScanOutcome o = run_sim_scan(handbook(), handbook().get("bladder_suprapubic"), seed);
   EXPECT_FALSE(o.success.success);
   EXPECT_EQ(o.summary.at("finish_status"), "failed");
-  std::set<std::string> keys;
-  for (const BranchEvent& b : o.branches) keys.insert(b.key());
+  const std::set<std::string> keys = branch_keys(o);
   EXPECT_TRUE(keys.count("refine.then.jump"));
+  EXPECT_TRUE(keys.count("done.when.skipped"));
+  EXPECT_FALSE(keys.count("done.when.applies"));
+}
+
+TEST(Expert, TurnsThePatientAndGivesUpOnAnAbsentRightKidney) {
+  // The first seed whose right-kidney examination has no right kidney (the world's 1 % event: nephrectomy or
+  // agenesis): the supine flank sweeps find nothing, the expert turns the patient onto the left side, the
+  // sweep through the liver finds nothing either, and the expert takes the give-up step (finish failed)
+  // instead of taking body-wall muscle for the kidney; ground truth agrees that nothing was visualised.
+  uint64_t seed = 0;
+  while (sim::World(seed, sim::Position::Supine, sim::Organ::KidneyRight).right_kidney() != sim::KidneyPlace::Absent) ++seed;
+  const ScanOutcome o = run_sim_scan(handbook(), handbook().get("kidney_right_flank"), seed);
+  EXPECT_FALSE(o.success.success);
+  EXPECT_EQ(o.summary.at("finish_status"), "failed");
+  const std::set<std::string> keys = branch_keys(o);
+  EXPECT_TRUE(keys.count("reposition.when.applies"));
+  EXPECT_TRUE(keys.count("reposition.then.next"));
   EXPECT_TRUE(keys.count("done.when.skipped"));
   EXPECT_FALSE(keys.count("done.when.applies"));
 }

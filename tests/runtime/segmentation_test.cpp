@@ -1,6 +1,7 @@
 // Organ segmentation on synthetic B-mode frames: fluid is told from hypoechoic solids by its echo-free interior,
-// a bowel target is not a vessel in a hypoechoic sheath, a 7 mm appendix is found, and uncoupled scanlines (and the
-// lines the smoothing mixes with them) are never segmented.
+// a bowel target is not a vessel in a hypoechoic sheath, a 7 mm appendix is found, uncoupled scanlines (and the
+// lines the smoothing mixes with them) are never segmented, and a kidney is told from a hypoechoic region
+// without an outline.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -112,4 +113,32 @@ TEST(Segmentation, UncoupledScanlinesAreNotSegmented) {
     inside |= std::abs(d.lateral_mm) < 3 && std::abs(d.depth_mm - 60) < 3;
   }
   EXPECT_TRUE(inside);
+}
+
+TEST(Segmentation, AKidneyIsOutlinedByItsFatButAHypoechoicRegionWithoutAnOutlineIsNoKidney) {
+  // Left: a kidney section at 70 mm depth: cortex (display 0.25) around a bright sinus (0.6), in a 5 mm rim
+  // of perirenal fat (0.65), in soft tissue of 0.45. Right: a region of the same darkness at its core that
+  // fades into the surrounding tissue over 2 cm (what slow attenuation or muscle texture gives), with no
+  // outline; its dark core is as large as the kidney section.
+  const UltrasoundFrame f = frame([](int, int, double dep, double lat) {
+    const double e = std::hypot((lat + 30) / 20, (dep - 70) / 13);
+    if (std::hypot((lat + 30) / 8, (dep - 70) / 4) < 1) return 0.6;
+    if (e < 1) return 0.25;
+    if (std::hypot((lat + 30) / 25, (dep - 70) / 18) < 1) return 0.65;
+    const double g = std::exp(-std::pow(disc(dep, lat, 80, 30) / 18, 2));
+    return tissue(dep) - 0.22 * g;
+  }, 0.04);
+  const std::vector<Detection> c = segment_candidates(f, "kidney");
+  int kidney = 0;
+  for (const Detection& d : c) {
+    if (!d.found) continue;
+    EXPECT_LT(d.lateral_mm, 0) << "a " << d.area_mm2 << " mm² region without an outline (step " << d.border_contrast
+                               << ") was taken for a kidney";
+    if (std::abs(d.lateral_mm + 30) < 4 && std::abs(d.depth_mm - 70) < 4) {
+      ++kidney;
+      EXPECT_GT(d.border_contrast, organ_appearance("kidney").min_border_contrast);
+      EXPECT_GT(d.area_mm2, 600);  // the cortex and the filled-in sinus
+    }
+  }
+  EXPECT_EQ(kidney, 1);
 }

@@ -1,7 +1,8 @@
 // Tests of the virtual patient and scanner: every catalog landmark and organ exists with plausible
 // geometry, frames are deterministic per seed, bone and gas cast shadows, an uncoupled probe sees nothing,
 // breath hold moves the gallbladder caudally, an empty bladder comes at its documented rate and cannot be
-// visualised, the camera sees the body above the bed.
+// visualised, a right kidney is outside its fossa (absent or pelvic) at its documented rate, the camera sees
+// the body above the bed.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -179,6 +180,47 @@ TEST(World, AnEmptyBladderShowsNoSectionAVisualisedBladderNeeds) {
   const World full(seed, Position::Supine, Organ::Liver);  // the same patient in another examination
   EXPECT_LT(largest_bladder_section_mm2(empty), visibility_min_area_mm2(Organ::Bladder) / 2);
   EXPECT_GT(largest_bladder_section_mm2(full), 2 * visibility_min_area_mm2(Organ::Bladder));
+}
+
+TEST(World, TheRightKidneyIsOutsideItsFossaInOneAndAHalfPercentOfRightKidneyExaminationsOnly) {
+  // The documented rates (world.h): absent in 1 %, pelvic in 0.5 % of right-kidney examinations, drawn per
+  // (seed, target), never for another target. 2000 examinations: 20 absent (sigma 4.4), 10 pelvic (sigma 3.2).
+  int absent = 0, pelvic = 0, other = 0;
+  for (uint64_t s = 0; s < 2000; ++s) {
+    const KidneyPlace k = World(s, Position::Supine, Organ::KidneyRight).right_kidney();
+    absent += k == KidneyPlace::Absent;
+    pelvic += k == KidneyPlace::Pelvic;
+    if (s < 500)
+      other += (World(s, Position::Supine, Organ::KidneyLeft).right_kidney() != KidneyPlace::Fossa) +
+               (World(s, Position::Supine, Organ::HepatorenalRecess).right_kidney() != KidneyPlace::Fossa);
+  }
+  EXPECT_GE(absent, 8);
+  EXPECT_LE(absent, 34);
+  EXPECT_GE(pelvic, 2);
+  EXPECT_LE(pelvic, 20);
+  EXPECT_EQ(other, 0);
+}
+
+TEST(World, AnAbsentRightKidneyLeavesNoKidneyAndAPelvicOneLiesBelowTheIliacCrests) {
+  auto first = [](KidneyPlace where) {
+    uint64_t s = 0;
+    while (World(s, Position::Supine, Organ::KidneyRight).right_kidney() != where) ++s;
+    return s;
+  };
+  auto kidney_tissue = [](const World& w) {
+    int n = 0;
+    for (const Shape& sh : w.patient().shapes()) n += sh.organ == Organ::KidneyRight && sh.tissue == Tissue::Kidney;
+    return n;
+  };
+  const World absent(first(KidneyPlace::Absent), Position::Supine, Organ::KidneyRight);
+  EXPECT_EQ(kidney_tissue(absent), 0);
+  const uint64_t ps = first(KidneyPlace::Pelvic);
+  const World pelvic(ps, Position::Supine, Organ::KidneyRight), usual(ps, Position::Supine, Organ::Liver);
+  EXPECT_EQ(kidney_tissue(pelvic), 1);
+  EXPECT_EQ(kidney_tissue(usual), 1);
+  // The usual right kidney lies at L1–L3; the pelvic one below L5, the level of the iliac crests.
+  EXPECT_GT(usual.patient().organ_center(Organ::KidneyRight).y(), usual.patient().vertebra_y("L4"));
+  EXPECT_LT(pelvic.patient().organ_center(Organ::KidneyRight).y(), pelvic.patient().vertebra_y("L5"));
 }
 
 TEST(Rgbd, CameraSeesTheBodyAboveTheBed) {
