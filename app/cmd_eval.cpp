@@ -35,7 +35,7 @@ std::vector<std::string> parse_context_enums(const std::string& v) {
 void register_eval(CLI::App& app) {
   auto* e = app.add_subcommand("eval", "Step-wise accuracy, closed-loop success and validity of a model (or the expert) on a split");
   static std::string model_dir, adapter, out, metrics, bundle_dir;
-  static bool expert = false, unconstrained = false, any_key_order = false;
+  static bool expert = false, unconstrained = false, any_key_order = false, values_across_steps = false;
   static int max_new_tokens = ModelPolicyOptions{}.max_new_tokens;
   static int max_think_chars = ModelPolicyOptions{}.max_think_chars;
   static std::string context_enums = "default";
@@ -61,6 +61,7 @@ void register_eval(CLI::App& app) {
   static CLI::Option* think_opt = e->add_option("--max-think-chars", max_think_chars, "Constrained decoding: think characters after which only </think> may follow (the call then fits the token budget)")->check(CLI::Range(0, 100000));
   static CLI::Option* ctx_opt = e->add_option("--context-enums", context_enums, "Constrained decoding: arguments that take only values the guideline states — default (" +
                 text::join(ModelPolicyOptions::default_context_enum_keys(), ",") + "), names (the string ones), none, or a comma-separated list");
+  e->add_flag("--values-across-steps", values_across_steps, "Constrained decoding: a call's grounded values may come from different guideline steps (default: all from one step's line)");
   e->add_flag("--any-key-order", any_key_order, "Constrained decoding: let the arguments' keys come in any order (default: sorted, as the training targets)");
   e->add_flag("--unconstrained", unconstrained, "Free decoding instead of tool-call constrained decoding");
   e->add_option("--metrics", metrics, "Training metrics JSONL to plot (default: <model>/../metrics.jsonl)");
@@ -95,6 +96,7 @@ void register_eval(CLI::App& app) {
       mo.max_think_chars = max_think_chars;
       mo.context_enum_keys = bundle_dir.empty() || ctx_opt->count() ? parse_context_enums(context_enums) : from_bundle.context_enum_keys;
       mo.sorted_keys = !any_key_order && (bundle_dir.empty() || from_bundle.sorted_keys);
+      mo.one_step_values = !values_across_steps && (bundle_dir.empty() || from_bundle.one_step_values);
       mo.adapter_dir = adapter;
       auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
       model = m.get();
@@ -107,7 +109,7 @@ void register_eval(CLI::App& app) {
                                   {"step_seeds", opt.step_seeds}, {"success_seeds", opt.success_seeds},
                                   {"first_seed", opt.first_seed}, {"max_episode_steps", opt.max_episode_steps},
                                   {"max_new_tokens", max_new_tokens}, {"max_think_chars", max_think_chars}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
-    if (model) extra["context_enum_keys"] = mo.context_enum_keys, extra["sorted_keys"] = mo.sorted_keys;
+    if (model) extra["context_enum_keys"] = mo.context_enum_keys, extra["sorted_keys"] = mo.sorted_keys, extra["one_step_values"] = mo.one_step_values;
     if (model) extra["generation"] = model->generation_stats();
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();

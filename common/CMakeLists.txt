@@ -5,6 +5,7 @@ add_library(russ_common
   config.cpp
   files.cpp
   text.cpp
+  units.cpp
   progress.cpp
   source_map.cpp
 )

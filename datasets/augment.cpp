@@ -1,4 +1,4 @@
-// Implementation of the value augmentation of training guidelines.
+// Implementation of the value, name and structure augmentation of training guidelines.
 #include "datasets/augment.h"
 
 #include <algorithm>
@@ -6,9 +6,12 @@
 #include <cctype>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <random>
 #include <set>
 
+#include "common/error.h"
+#include "common/text.h"
 #include "datasets/trace.h"
 
 namespace russ {
@@ -88,6 +91,12 @@ bool augment_episode(const AugmentConfig& cfg, const std::string& guideline_id, 
   if (cfg.fraction <= 0) return false;
   std::mt19937_64 rng(fnv1a(guideline_id + "#pick", seed * 0x9E3779B97F4A7C15ull + 1));
   return uniform01(rng) < cfg.fraction;
+}
+
+bool restructure_episode(const AugmentConfig& cfg, const std::string& guideline_id, uint64_t seed) {
+  if (cfg.structure <= 0 || !augment_episode(cfg, guideline_id, seed)) return false;
+  std::mt19937_64 rng(fnv1a(guideline_id + "#restructure", seed * 0x9E3779B97F4A7C15ull + 3));
+  return uniform01(rng) < cfg.structure;
 }
 
 Guideline augment_values(const Guideline& g, const ToolCatalog& catalog, uint64_t seed, double spread,
@@ -223,6 +232,140 @@ void relabel_names(TraceEpisode& ep, const ToolCatalog& catalog, uint64_t seed, 
     for (auto it = t.call.arguments.begin(); it != t.call.arguments.end(); ++it)
       if (it.value().is_string()) it.value() = replace_words(it.value().get<std::string>(), map);
   }
+}
+
+namespace {
+
+// Where a step kind sits in an examination, for placing a borrowed step among the guideline's own.
+int stage_rank(const std::string& id) {
+  static const std::vector<std::string> order = {"prone",   "capture", "plan",    "arm",    "arms",   "reassure",
+                                                 "relax",   "breath",  "sweep",   "release", "still", "contact",
+                                                 "refine",  "shadow",  "reposition", "done", "give_up"};
+  const auto it = std::find(order.begin(), order.end(), id);
+  return it == order.end() ? -1 : static_cast<int>(it - order.begin());
+}
+
+// The organ as guideline prose writes it.
+std::string organ_words(const std::string& organ) { return organ == "ivc" ? "IVC" : spaced(organ); }
+
+// The steps a restructured copy may borrow from another training guideline (and the one that comes with it).
+const std::map<std::string, std::string>& borrowable() {
+  static const std::map<std::string, std::string> m = {{"arm", ""},     {"reassure", ""}, {"relax", ""},
+                                                       {"still", ""},   {"contact", ""},  {"refine", ""},
+                                                       {"shadow", ""},  {"reposition", ""}, {"breath", "release"}};
+  return m;
+}
+
+// Does every value the reward scores as stated in the text appear in it (the validator's rule)?
+bool states_its_values(const GuidelineStep& st, const ToolCatalog& catalog) {
+  const ToolSpec* spec = catalog.find(st.call.name);
+  if (!spec || !st.call.arguments.is_object()) return false;
+  for (const auto& k : spec->scoring) {
+    if (!k.mentioned || !st.call.arguments.contains(k.key)) continue;
+    const json& v = st.call.arguments[k.key];
+    if (v.is_string() && !text::names_identifier(st.text, v.get<std::string>())) return false;
+    if (v.is_number() && !text::states_number(text::lower(st.text), v.get<double>())) return false;
+  }
+  return true;
+}
+
+// A donor's step rewritten for `g`: its organ named as g's, in the text, the call and the spoken message.
+std::optional<GuidelineStep> adopt(const GuidelineStep& s, const Guideline& donor, const Guideline& g,
+                                   const ToolCatalog& catalog) {
+  GuidelineStep st = s;
+  const std::vector<std::pair<std::string, std::string>> map = {
+      {organ_words(donor.organ), organ_words(g.organ)},
+      {capitalised(organ_words(donor.organ)), capitalised(organ_words(g.organ))},
+      {donor.organ, g.organ}};
+  st.text = replace_words(st.text, map);
+  if (st.call.arguments.contains("organ")) st.call.arguments["organ"] = g.organ;
+  for (auto it = st.call.arguments.begin(); it != st.call.arguments.end(); ++it)
+    if (it.value().is_string() && it.key() != "organ") it.value() = replace_words(it.value().get<std::string>(), map);
+  // A side the donor names and g does not ("the left kidney" in a right-sided examination) would contradict g.
+  if (donor.side != g.side && (donor.side == "left" || donor.side == "right") &&
+      text::contains_whole_word(text::lower(st.text), donor.side))
+    return std::nullopt;
+  if (!states_its_values(st, catalog)) return std::nullopt;
+  st.line = 0;
+  return st;
+}
+
+}  // namespace
+
+Guideline augment_structure(const Guideline& g, const std::vector<const Guideline*>& donors, const ToolCatalog& catalog,
+                            uint64_t seed, std::vector<std::string>* changes) {
+  std::mt19937_64 rng(fnv1a(g.id + "#structure", seed));
+  std::set<std::string> targets;  // steps some jump goes to: dropping one would leave its jump nowhere
+  for (const auto& st : g.steps)
+    if (st.then) targets.insert(st.then->step);
+  const std::set<std::string> core = {"capture", "plan", "sweep"};
+  const bool prone_exam = g.patient_position != "supine" || g.step_index("prone") >= 0;
+
+  Guideline out = g;
+  std::vector<std::string> log;
+  for (int attempt = 0; attempt < 8 && log.empty(); ++attempt) {
+    out.steps.clear();
+    for (const auto& st : g.steps) {
+      const bool droppable = !st.terminal && !core.count(st.id) && !targets.count(st.id) && stage_rank(st.id) >= 0;
+      if (droppable && uniform01(rng) < 0.3) {
+        log.push_back("dropped " + st.id);
+        continue;
+      }
+      out.steps.push_back(st);
+    }
+    // Borrow: per step kind g lacks, one donor's version, with probability 0.3.
+    std::map<std::string, std::vector<std::pair<const Guideline*, size_t>>> offers;
+    for (const Guideline* d : donors) {
+      if (d->id == g.id) continue;
+      for (size_t k = 0; k < d->steps.size(); ++k)
+        if (borrowable().count(d->steps[k].id) && g.step_index(d->steps[k].id) < 0) offers[d->steps[k].id].emplace_back(d, k);
+    }
+    for (const auto& [id, list] : offers) {
+      if (uniform01(rng) >= 0.3) continue;
+      if (id == "reposition" && prone_exam) continue;  // turning a prone patient onto the side ends the prone scan
+      // "no breath hold is needed" and a breath hold before every sweep contradict each other
+      if ((id == "relax" && out.step_index("breath") >= 0) || (id == "breath" && out.step_index("relax") >= 0)) continue;
+      const auto [d, k] = list[static_cast<size_t>(rng() % list.size())];
+      std::vector<GuidelineStep> adopted;
+      auto first = adopt(d->steps[k], *d, g, catalog);
+      if (!first) continue;
+      adopted.push_back(*first);
+      const std::string companion = borrowable().at(id);
+      if (!companion.empty()) {
+        const int c = d->step_index(companion);
+        if (c >= 0) {
+          auto second = adopt(d->steps[static_cast<size_t>(c)], *d, g, catalog);
+          if (!second) continue;
+          adopted.push_back(*second);
+        }
+      }
+      bool ok = true;
+      for (const auto& st : adopted) {
+        if (out.step_index(st.id) >= 0) ok = false;
+        if (st.then && st.then->step != st.id && out.step_index(st.then->step) < 0) ok = false;
+      }
+      if (!ok) continue;
+      for (const auto& st : adopted) {
+        const int r = stage_rank(st.id);
+        size_t pos = out.steps.size();
+        for (size_t i = 0; i < out.steps.size(); ++i) {
+          const int ri = stage_rank(out.steps[i].id);
+          if (out.steps[i].terminal || (ri >= 0 && ri > r)) {
+            pos = i;
+            break;
+          }
+        }
+        out.steps.insert(out.steps.begin() + static_cast<long>(pos), st);
+        log.push_back("borrowed " + st.id + " from " + d->id);
+      }
+    }
+  }
+  for (const auto& st : out.steps)
+    if (st.then && out.step_index(st.then->step) < 0)
+      fail("restructured guideline '" + g.id + "' jumps from step '" + st.id + "' to missing step '" + st.then->step + "'",
+           "this is a bug in augment_structure");
+  if (changes) *changes = log;
+  return out;
 }
 
 }  // namespace russ

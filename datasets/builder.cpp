@@ -37,7 +37,9 @@ static void read_config(ConfigReader& r, AugmentConfig& c) {
   r.optional("fraction", c.fraction);
   r.optional("spread", c.spread);
   r.optional("names", c.names);
+  r.optional("structure", c.structure);
   if (c.fraction < 0 || c.fraction > 1) r.error("fraction", "fraction must be in [0, 1]");
+  if (c.structure < 0 || c.structure > 1) r.error("structure", "structure must be in [0, 1]");
   if (c.spread <= 0 || c.spread >= 1) r.error("spread", "spread must be in (0, 1)");
 }
 
@@ -89,7 +91,7 @@ json to_json(const DatasetConfig& c) {
           {"workers", c.workers},
           {"only_successful", c.only_successful},
           {"allow_heldout", c.allow_heldout},
-          {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}, {"names", c.augment.names}}},
+          {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}, {"names", c.augment.names}, {"structure", c.augment.structure}}},
           {"synthetic_episodes", c.synthetic_episodes},
           {"synthetic_seed", c.synthetic_seed},
           {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
@@ -190,15 +192,24 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
   // The base seeds' examinations are independent: scan them on `workers` threads first (the expert and the
   // simulator are per episode), then assemble in guideline/seed order so the output never depends on it.
   // Value augmentation: a share of the training episodes runs on a copy of its guideline with redrawn
-  // numbers (text and annotation together); the copies live here for the whole build.
+  // numbers (text and annotation together), a `structure` share of those on a restructured workflow too (its
+  // steps borrowed from the other training guidelines of the build); the copies live here for the whole build.
   std::map<std::pair<std::string, uint64_t>, std::pair<Guideline, json>> redrawn;
+  std::map<std::pair<std::string, uint64_t>, json> restructured;
+  const std::vector<const Guideline*> donors = hb.split("train");
   auto episode_guideline = [&](const Guideline* g, uint64_t seed) -> const Guideline* {
     if (g->split != "train" || !augment_episode(cfg.augment, g->id, seed)) return g;
     auto key = std::make_pair(g->id, seed);
     auto it = redrawn.find(key);
     if (it == redrawn.end()) {
       std::vector<ValueChange> changes;
-      Guideline copy = augment_values(*g, hb.catalog, seed, cfg.augment.spread, &changes);
+      Guideline copy = *g;
+      if (restructure_episode(cfg.augment, g->id, seed)) {
+        std::vector<std::string> steps_changed;
+        copy = augment_structure(*g, donors, hb.catalog, seed, &steps_changed);
+        restructured[key] = steps_changed;
+      }
+      copy = augment_values(copy, hb.catalog, seed, cfg.augment.spread, &changes);
       json ch = json::array();
       for (const auto& c : changes) ch.push_back({{"step", c.step}, {"key", c.key}, {"from", c.from}, {"to", c.to}});
       it = redrawn.emplace(key, std::make_pair(std::move(copy), std::move(ch))).first;
@@ -251,6 +262,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
       const Guideline* eg = episode_guideline(g, seed);
       ep.guideline_text = eg->render();
       if (eg != g) ep.values_redrawn = redrawn.at({g->id, seed}).second;
+      if (restructured.count({g->id, seed})) ep.structure_changed = restructured.at({g->id, seed});
       ep.tools = hb.catalog.openai_tools();
       ep.success = success;
       GuidelineWorkflow wf(*eg);
@@ -262,8 +274,8 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
         t.response = rec.response;
         t.call = *rec.call;
         t.observation = rec.observation;
-        t.guideline_step = d.step >= 0 ? g->steps[static_cast<size_t>(d.step)].id : "";
-        t.branch = d.step >= 0 ? branch_label(*g, d) : "linear";
+        t.guideline_step = d.step >= 0 ? eg->steps[static_cast<size_t>(d.step)].id : "";
+        t.branch = d.step >= 0 ? branch_label(*eg, d) : "linear";
         t.source = "expert";
         ep.turns.push_back(t);
         if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes"))
@@ -384,7 +396,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
                   {"per_guideline", per_guideline},
                   {"teacher", cfg.teacher.enabled ? tstats.to_json() : json(nullptr)},
                   {"synthetic_episodes", cfg.synthetic_episodes},
-                  {"augment", {{"fraction", cfg.augment.fraction}, {"spread", cfg.augment.spread}, {"names", cfg.augment.names}, {"redrawn_guideline_copies", redrawn.size()}}},
+                  {"augment", {{"fraction", cfg.augment.fraction}, {"spread", cfg.augment.spread}, {"names", cfg.augment.names}, {"structure", cfg.augment.structure}, {"redrawn_guideline_copies", redrawn.size()}, {"restructured_guideline_copies", restructured.size()}}},
                   {"leakage", leak.to_json()}};
   for (const Guideline* g : guidelines) rep.manifest["guidelines"].push_back(g->id);
 

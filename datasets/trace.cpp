@@ -35,6 +35,7 @@ std::vector<json> episode_records(const TraceEpisode& ep, const ChatTemplate& tm
                  {"episode_success", ep.success}};
     if (!ep.values_redrawn.is_null()) meta["values_redrawn"] = ep.values_redrawn;
     if (!ep.names_relabelled.is_null()) meta["names_relabelled"] = ep.names_relabelled;
+    if (!ep.structure_changed.is_null()) meta["structure_changed"] = ep.structure_changed;
     out.push_back({{"messages", messages}, {"tools", ep.tools}, {"metadata", meta}});
   }
   return out;

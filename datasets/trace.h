@@ -39,6 +39,7 @@ struct TraceEpisode {
   bool success = false;
   nlohmann::json values_redrawn = nullptr;    // value augmentation: [{step, key, from, to}] (datasets/augment.h)
   nlohmann::json names_relabelled = nullptr;  // name augmentation: [{from, to}]
+  nlohmann::json structure_changed = nullptr; // structure augmentation: ["dropped still", "borrowed arm from …"]
 
   PromptInput prompt_before(size_t turn) const;  // the context the model sees before `turn`
 };

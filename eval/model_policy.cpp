@@ -65,7 +65,7 @@ const model::ToolCallGrammar* ModelPolicy::context_grammar(const std::string& gu
     model::ToolGrammarOptions g;
     g.max_think_chars = opt_.max_think_chars;
     g.sorted_keys = opt_.sorted_keys;
-    const nlohmann::json tools = model::restrict_enums_to_context(tools_, guideline, opt_.context_enum_keys);
+    const nlohmann::json tools = model::restrict_enums_to_context(tools_, guideline, opt_.context_enum_keys, opt_.one_step_values);
     it = context_grammars_.emplace(guideline, std::make_unique<model::ToolCallGrammar>(tools, g)).first;
   }
   return it->second.get();

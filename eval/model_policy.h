@@ -38,6 +38,9 @@ struct ModelPolicyOptions {
   // handbook states each value its calls use for these keys (test
   // DeployModel.EveryGuidelineStatesTheValuesOfItsContextRestrictedArguments).
   std::vector<std::string> context_enum_keys = default_context_enum_keys();
+  // With context_enum_keys: a call's grounded values come from one line of the guideline together (one step:
+  // the validator requires each step's values in its own text), so the sweep's force comes with the sweep's speed.
+  bool one_step_values = true;
   static std::vector<std::string> default_context_enum_keys() { return model::default_context_keys(); }
   static std::vector<std::string> name_context_enum_keys() { return model::name_context_keys(); }
   ChatTemplateConfig chat_template;  // must match the training data's template

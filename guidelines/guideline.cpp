@@ -7,6 +7,7 @@
 
 #include "common/json_util.h"
 #include "common/text.h"
+#include "common/units.h"
 
 namespace russ {
 
@@ -243,8 +244,34 @@ std::optional<Guideline> parse_guideline(const Document& doc, const ToolCatalog&
                 diags.push_back({doc.at(pointer_join(ap, k.key)),
                                  "the step text never states " + k.key + " = " + (v.is_string() ? v.get<std::string>() : v.dump()) +
                                      ", so the agent cannot know it; say it in the text"});
+              } else if (k.mentioned && st.call.arguments.contains(k.key) && st.call.arguments[k.key].is_number()) {
+                // a value with a unit is written with it ("19 mm/s"), so a reader can tell a speed from a force
+                const json& ps = tool->parameters_json.value("properties", json::object()).value(k.key, json::object());
+                const std::string unit = ps.contains("x-unit") && ps["x-unit"].is_string() ? ps["x-unit"].get<std::string>() : "";
+                const double v = st.call.arguments[k.key].get<double>();
+                if (!unit.empty() && !text::states_number_with_unit(st.text, v, unit))
+                  diags.push_back({doc.at(pointer_join(ap, k.key)),
+                                   "the step text states " + k.key + " = " + text::fmt_num(v) + " without its unit; write \"" +
+                                       text::fmt_num(v) + " " + unit + "\""});
               }
             }
+            // one number, one argument of its unit: a reader could not tell which of two forces "10 N" is for (and
+            // grounded decoding gives each stated force to one force argument); "10 N at 10 mm/s" is clear
+            std::vector<std::pair<std::string, double>> numbers;
+            std::vector<std::string> units;
+            const json props = tool->parameters_json.value("properties", json::object());
+            for (auto it = st.call.arguments.begin(); it != st.call.arguments.end(); ++it)
+              if (it.value().is_number() && props.contains(it.key()) && props[it.key()].contains("x-unit")) {
+                numbers.emplace_back(it.key(), it.value().get<double>());
+                units.push_back(props[it.key()]["x-unit"].dump());
+              }
+            for (size_t a = 0; a < numbers.size(); ++a)
+              for (size_t b = a + 1; b < numbers.size(); ++b)
+                if (units[a] == units[b] && numbers[a].second == numbers[b].second)
+                  diags.push_back({doc.at(pointer_join(ap, numbers[b].first)),
+                                   "arguments " + numbers[a].first + " and " + numbers[b].first + " both take " +
+                                       text::fmt_num(numbers[a].second) + " " + props[numbers[a].first]["x-unit"].get<std::string>() +
+                                       "; give each argument of one unit its own number"});
           }
         }
       }

@@ -6,9 +6,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <map>
+#include <set>
 
 #include "common/error.h"
 #include "common/text.h"
+#include "common/units.h"
 
 namespace russ::model {
 namespace {
@@ -43,6 +46,34 @@ bool utf8_continuation_ok(unsigned char lead, unsigned char c) {
     case 0xF4: return c <= 0x8F;
     default: return true;
   }
+}
+
+// "x-stated-in" beside an "enum": per enum value (in the schema's order) the indices of the groups that state it.
+// Returned per entry of `texts` (the node's literals or number forms, JSON dumps); empty when absent.
+std::vector<uint64_t> stated_in(const nlohmann::json& schema, const std::vector<std::string>& texts, const Location& loc) {
+  if (!schema.contains("x-stated-in")) return {};
+  const nlohmann::json& si = schema["x-stated-in"];
+  const nlohmann::json& en = schema["enum"];
+  if (!si.is_array() || si.size() != en.size())
+    fail(loc, "\"x-stated-in\" must be an array with one entry per enum value");
+  std::vector<std::pair<std::string, uint64_t>> by_value;
+  for (size_t i = 0; i < en.size(); ++i) {
+    uint64_t mask = 0;
+    if (!si[i].is_array()) fail(loc, "\"x-stated-in\" entries must be arrays of group indices");
+    for (const auto& g : si[i]) {
+      if (!g.is_number_unsigned() || g.get<uint64_t>() >= 64) fail(loc, "\"x-stated-in\" group indices must be integers in [0, 64)");
+      mask |= uint64_t(1) << g.get<uint64_t>();
+    }
+    by_value.emplace_back(en[i].dump(), mask);
+  }
+  std::vector<uint64_t> out;
+  for (const std::string& t : texts) {
+    uint64_t mask = 0;
+    for (const auto& [v, m] : by_value)
+      if (v == t) mask |= m;
+    out.push_back(mask);
+  }
+  return out;
 }
 
 }  // namespace
@@ -98,12 +129,15 @@ int ToolCallGrammar::compile(const nlohmann::json& schema, const std::string& wh
       if (std::find(n.number_forms.begin(), n.number_forms.end(), form) == n.number_forms.end()) n.number_forms.push_back(form);
     }
     if (n.number_forms.empty()) fail(loc, "enum is empty");
+    n.groups = stated_in(schema, n.number_forms, loc);
+    if (schema.contains("x-unit") && schema["x-unit"].is_string()) n.unit = schema["x-unit"].get<std::string>();
   } else if (schema.contains("enum")) {
     n.type = Node::Enum;
     for (const auto& v : schema["enum"]) n.literals.push_back(v.dump());
     std::sort(n.literals.begin(), n.literals.end());
     n.literals.erase(std::unique(n.literals.begin(), n.literals.end()), n.literals.end());
     if (n.literals.empty()) fail(loc, "enum is empty");
+    n.groups = stated_in(schema, n.literals, loc);
     for (size_t i = 1; i < n.literals.size(); ++i)
       if (n.literals[i].compare(0, n.literals[i - 1].size(), n.literals[i - 1]) == 0)
         fail(loc, "enum value " + n.literals[i - 1] + " is a prefix of " + n.literals[i],
@@ -142,6 +176,55 @@ int ToolCallGrammar::compile(const nlohmann::json& schema, const std::string& wh
         }
       }
     if (n.distinct_values.size() > 64) fail(loc, "x-distinct properties have more than 64 values together");
+    // x-stated-in: the groups that can hold a whole call (a value for every required grouped key, and as many
+    // different values as the grouped x-distinct keys need); none → the object's values stay independent
+    int distinct_grouped = 0;
+    std::map<std::string, int> required_numbers;  // per unit: required grouped numbers written with it
+    for (size_t k = 0; k < names.size(); ++k) {
+      Node& v = nodes_[static_cast<size_t>(n.key_nodes[k])];
+      if (v.groups.empty()) continue;
+      n.grouped |= uint64_t(1) << k;
+      if ((n.distinct >> k) & 1) ++distinct_grouped;
+      if (!v.unit.empty())
+        for (const std::string& form : v.number_forms) {  // grouped numbers of one unit: pairwise different
+          const std::string value = v.unit + " " + form;
+          auto at = std::find(n.grouped_forms.begin(), n.grouped_forms.end(), value);
+          if (at == n.grouped_forms.end()) at = n.grouped_forms.insert(n.grouped_forms.end(), value);
+          v.form_index.push_back(static_cast<int>(at - n.grouped_forms.begin()));
+        }
+      if (!((n.required >> k) & 1)) continue;
+      if (!v.unit.empty() && !v.number_forms.empty()) ++required_numbers[v.unit];
+      uint64_t any = 0;
+      for (uint64_t g : v.groups) any |= g;
+      n.eligible &= any;
+    }
+    if (n.grouped_forms.size() > 64) fail(loc, "grouped number enums have more than 64 values together");
+    for (const auto& [unit, count] : required_numbers) {  // enough different numbers of each unit in the group
+      if (count < 2) continue;
+      for (int g = 0; g < 64 && n.grouped; ++g) {
+        if (!((n.eligible >> g) & 1)) continue;
+        std::set<std::string> values;
+        for (size_t k = 0; k < names.size(); ++k) {
+          const Node& v = nodes_[static_cast<size_t>(n.key_nodes[k])];
+          if ((((n.grouped & n.required) >> k) & 1) && v.unit == unit)
+            for (size_t i = 0; i < v.number_forms.size(); ++i)
+              if ((v.groups[i] >> g) & 1) values.insert(v.number_forms[i]);
+        }
+        if (static_cast<int>(values.size()) < count) n.eligible &= ~(uint64_t(1) << g);
+      }
+    }
+    for (int g = 0; g < 64 && n.grouped; ++g) {
+      if (!((n.eligible >> g) & 1) || distinct_grouped < 2) continue;
+      std::set<std::string> values;
+      for (size_t k = 0; k < names.size(); ++k) {
+        const Node& v = nodes_[static_cast<size_t>(n.key_nodes[k])];
+        if (((n.grouped & n.distinct) >> k) & 1)
+          for (size_t i = 0; i < v.literals.size(); ++i)
+            if ((v.groups[i] >> g) & 1) values.insert(v.literals[i]);
+      }
+      if (static_cast<int>(values.size()) < distinct_grouped) n.eligible &= ~(uint64_t(1) << g);
+    }
+    if (n.eligible == 0) n.grouped = 0, n.eligible = ~uint64_t(0);
   } else if (type == "string") {
     n.type = Node::String;
     n.max_length = schema.value("maxLength", opt_.default_max_string);
@@ -182,6 +265,21 @@ void ToolCallGrammar::push(State& s, uint8_t kind, int node) const {
   f.node = static_cast<int16_t>(node);
   if (kind == kEnum) f.hi = static_cast<int32_t>(nodes_[node].literals.size());
   if (kind == kKey) f.hi = static_cast<int32_t>(nodes_[node].keys.size());
+  if (kind == kObj && nodes_[node].grouped) f.live = nodes_[node].eligible;
+}
+
+uint64_t ToolCallGrammar::excluded_as_used(const Node& v, uint64_t used) const {
+  uint64_t out = 0;
+  for (size_t i = 0; i < v.form_index.size() && i < 64; ++i)
+    if ((used >> v.form_index[i]) & 1) out |= uint64_t(1) << i;
+  return out;
+}
+
+uint64_t ToolCallGrammar::excluded_by_groups(const Node& v, uint64_t live) const {
+  uint64_t out = 0;
+  for (size_t i = 0; i < v.groups.size() && i < 64; ++i)
+    if ((v.groups[i] & live) == 0) out |= uint64_t(1) << i;
+  return out;
 }
 
 bool ToolCallGrammar::finish_child(State& s) const {
@@ -228,7 +326,10 @@ bool ToolCallGrammar::finish_child(State& s) const {
                                                       : kNum;
         const uint64_t taken = p.taken;  // literals the other x-distinct properties took
         const bool distinct = (n.distinct >> p.key) & 1;
+        const uint64_t live = p.live, used = p.used;
+        const bool grouped = (n.grouped >> p.key) & 1;
         push(s, kind, n.key_nodes[p.key]);
+        if (grouped) s.stack[s.depth - 1].taken |= excluded_by_groups(v, live) | excluded_as_used(v, used);
         if (distinct) {  // exclude the literals other x-distinct properties already took
           Frame& e = s.stack[s.depth - 1];
           for (size_t i = 0; i < v.distinct_index.size(); ++i)
@@ -236,6 +337,11 @@ bool ToolCallGrammar::finish_child(State& s) const {
         }
       } else if (p.phase == 4) {
         if ((n.distinct >> p.key) & 1) p.taken |= uint64_t(1) << nodes_[n.key_nodes[p.key]].distinct_index[child.key];
+        if ((n.grouped >> p.key) & 1) {
+          const Node& v = nodes_[n.key_nodes[p.key]];
+          p.live &= v.groups[static_cast<size_t>(child.key)];
+          if (!v.form_index.empty()) p.used |= uint64_t(1) << v.form_index[static_cast<size_t>(child.key)];
+        }
         p.phase = 6;  // value written
       } else if (p.phase == 7) {
         p.phase = 5;  // ", " written
@@ -277,7 +383,15 @@ bool ToolCallGrammar::number_feasible(const Frame& f, const Node& n) const {
 }
 
 uint64_t ToolCallGrammar::unavailable_keys(const Frame& f, const Node& n) const {
-  if (!opt_.sorted_keys) return f.seen;
+  uint64_t empty = 0;  // grouped keys none of whose values is stated in a live group (only optional ones can be)
+  for (size_t k = 0; k < n.keys.size() && n.grouped; ++k)
+    if ((n.grouped >> k) & 1) {
+      const Node& v = nodes_[static_cast<size_t>(n.key_nodes[k])];
+      const size_t count = v.groups.size();
+      const uint64_t all = count >= 64 ? ~uint64_t(0) : (uint64_t(1) << count) - 1;
+      if (((excluded_by_groups(v, f.live) | excluded_as_used(v, f.used)) & all) == all) empty |= uint64_t(1) << k;
+    }
+  if (!opt_.sorted_keys) return f.seen | empty;
   const int keys = static_cast<int>(n.keys.size());
   int highest = -1;  // the last key written
   for (int i = 0; i < keys && i < 64; ++i)
@@ -291,13 +405,16 @@ uint64_t ToolCallGrammar::unavailable_keys(const Frame& f, const Node& n) const 
       break;
     }
   for (int i = next_required + 1; i < keys && i < 64; ++i) out |= uint64_t(1) << i;
-  return out;
+  return out | empty;
 }
 
 bool ToolCallGrammar::number_complete(const Frame& f, const Node& n) const {
   if (f.len == 0 || !is_digit(f.num[f.len - 1])) return false;
-  if (!n.number_forms.empty())
-    return std::find(n.number_forms.begin(), n.number_forms.end(), std::string_view(f.num, f.len)) != n.number_forms.end();
+  if (!n.number_forms.empty()) {
+    const auto it = std::find(n.number_forms.begin(), n.number_forms.end(), std::string_view(f.num, f.len));
+    const size_t i = static_cast<size_t>(it - n.number_forms.begin());
+    return it != n.number_forms.end() && !(i < 64 && ((f.taken >> i) & 1));
+  }
   const double v = std::strtod(std::string(f.num, f.len).c_str(), nullptr);
   if (v < n.minimum || (n.exclusive_min && v <= n.minimum)) return false;
   if (v > n.maximum || (n.exclusive_max && v >= n.maximum)) return false;
@@ -386,15 +503,19 @@ bool ToolCallGrammar::feed_json(State& s, char c) const {
         Frame trial = f;
         trial.num[trial.len++] = c;
         if (!number_feasible(trial, n)) return false;
-        if (!n.number_forms.empty() &&
-            std::none_of(n.number_forms.begin(), n.number_forms.end(), [&](const std::string& form) {
-              return form.compare(0, trial.len, trial.num, trial.len) == 0;
-            }))
-          return false;
+        if (!n.number_forms.empty()) {
+          bool any = false;
+          for (size_t i = 0; i < n.number_forms.size() && !any; ++i)
+            any = !(i < 64 && ((f.taken >> i) & 1)) && n.number_forms[i].compare(0, trial.len, trial.num, trial.len) == 0;
+          if (!any) return false;
+        }
         f = trial;
         return true;
       }
       if (!number_complete(f, n)) return false;
+      if (!n.number_forms.empty())
+        f.key = static_cast<int32_t>(std::find(n.number_forms.begin(), n.number_forms.end(), std::string_view(f.num, f.len)) -
+                                     n.number_forms.begin());
       if (!finish_child(s)) return false;
       return feed_json(s, c);  // the terminator belongs to the enclosing object
     }
@@ -491,7 +612,8 @@ namespace {
 bool ident_char(unsigned char c) { return std::isalnum(c) || c == '_'; }
 }  // namespace
 
-std::vector<nlohmann::json> context_numbers(std::string_view context) {
+std::vector<nlohmann::json> context_numbers(std::string_view context, const std::string& unit) {
+  const std::string whole(context);
   std::vector<nlohmann::json> out;
   std::vector<std::string> seen;
   for (size_t i = 0; i < context.size(); ++i) {
@@ -508,6 +630,7 @@ std::vector<nlohmann::json> context_numbers(std::string_view context) {
     }
     const std::string text(context.substr(i, j - i));
     i = j - 1;
+    if (!unit.empty() && text::unit_follows(whole, j, unit) == std::string::npos) continue;
     if (text.size() > 12 || std::find(seen.begin(), seen.end(), text) != seen.end()) continue;
     seen.push_back(text);
     nlohmann::json v;
@@ -555,9 +678,31 @@ bool context_states_value(std::string_view context, const nlohmann::json& value)
 }
 
 nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::string_view context,
-                                         const std::vector<std::string>& keys) {
+                                         const std::vector<std::string>& keys, bool group_by_line) {
   nlohmann::json out = tools;
   if (!out.is_array()) return out;
+  const std::vector<std::string> lines = text::split(std::string(context), '\n');
+  // x-stated-in: per kept value the lines that state it; none when a value is stated across lines or the
+  // context has more lines than a group mask holds
+  auto group = [&](nlohmann::json& schema, const std::string& unit) {
+    if (!group_by_line || lines.size() > 64) return;
+    nlohmann::json si = nlohmann::json::array();
+    for (const nlohmann::json& v : schema["enum"]) {
+      nlohmann::json at = nlohmann::json::array();
+      for (size_t l = 0; l < lines.size(); ++l) {
+        bool states = false;
+        if (v.is_string()) {
+          states = context_names_value(lines[l], v.get<std::string>());
+        } else {
+          for (const nlohmann::json& n : context_numbers(lines[l], unit)) states = states || n.get<double>() == v.get<double>();
+        }
+        if (states) at.push_back(l);
+      }
+      if (at.empty()) return;
+      si.push_back(at);
+    }
+    schema["x-stated-in"] = si;
+  };
   for (size_t t = 0; t < out.size(); ++t) {
     nlohmann::json& fn = out[t].contains("function") ? out[t]["function"] : out[t];
     if (!fn.contains("parameters") || !fn["parameters"].contains("properties")) continue;
@@ -567,7 +712,8 @@ nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::strin
       const std::string type = schema.is_object() ? schema.value("type", "") : "";
       if ((type == "number" || type == "integer") && !schema.contains("enum")) {
         nlohmann::json kept = nlohmann::json::array();
-        for (const nlohmann::json& v : context_numbers(context)) {
+        const std::string unit = schema.contains("x-unit") && schema["x-unit"].is_string() ? schema["x-unit"].get<std::string>() : "";
+        for (const nlohmann::json& v : context_numbers(context, unit)) {
           const double d = v.get<double>();
           if (type == "integer" && !v.is_number_integer()) continue;
           if (schema.contains("minimum") && d < schema["minimum"].get<double>()) continue;
@@ -576,14 +722,20 @@ nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::strin
           if (schema.contains("exclusiveMaximum") && schema["exclusiveMaximum"].is_number() && d >= schema["exclusiveMaximum"].get<double>()) continue;
           kept.push_back(v);
         }
-        if (!kept.empty()) schema["enum"] = kept;
+        if (!kept.empty()) {
+          schema["enum"] = kept;
+          group(schema, unit);
+        }
         continue;
       }
       if (!schema.is_object() || !schema.contains("enum") || !schema["enum"].is_array()) continue;
       nlohmann::json kept = nlohmann::json::array();
       for (const auto& v : schema["enum"])
         if (v.is_string() && context_names_value(context, v.get<std::string>())) kept.push_back(v);
-      if (!kept.empty()) schema["enum"] = kept;
+      if (!kept.empty()) {
+        schema["enum"] = kept;
+        group(schema, "");
+      }
     }
     // Each x-distinct property needs as many values as the group has members, or the call could not be
     // finished: where the context names fewer, the group keeps the catalog's enums.

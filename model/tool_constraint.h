@@ -9,7 +9,12 @@
 // digits), free strings contain no '<', no properties beyond the schema's (additionalProperties is treated as
 // false), and think text contains no '<' except in "</think>". Schema types: object, string, number, integer,
 // boolean; any of them with enum. Arrays and $ref are rejected at construction with an error. The russ extension
-// "x-distinct" (properties whose values must differ pairwise) is enforced for enum properties.
+// "x-distinct" (properties whose values must differ pairwise) is enforced for enum properties. The russ extension
+// "x-stated-in" (beside an "enum": per value, the indices of the context groups — lines of the guideline — that
+// state it; restrict_enums_to_context writes it) makes the values of an object's grouped properties come from one
+// group together — a call takes all its grounded values from one step of the guideline — and its grouped numbers
+// of one "x-unit" pairwise different (each force the step states fills one force argument; the guideline validator
+// refuses a call that gives two arguments of one unit the same number).
 #pragma once
 
 #include <array>
@@ -45,7 +50,9 @@ class ToolCallGrammar {
     int32_t lo = 0, hi = 0;  // surviving range of sorted candidates (enums, keys)
     uint64_t seen = 0;       // object: properties written
     int32_t key = -1;        // object: property being written; enum: chosen candidate
-    uint64_t taken = 0;      // object: x-distinct values written (bits of Node::distinct_values); enum: those excluded
+    uint64_t taken = 0;      // object: x-distinct values written (bits of Node::distinct_values); enum, number enum: those excluded
+    uint64_t live = ~uint64_t(0);  // object: the groups ("x-stated-in") every grouped value written so far is stated in
+    uint64_t used = 0;             // object: grouped numbers written (bits of Node::grouped_forms)
     int32_t utf8_left = 0;   // free string: continuation bytes still expected
     char num[20] = {};
   };
@@ -85,6 +92,12 @@ class ToolCallGrammar {
     uint64_t distinct = 0;                     // object: bitmask over keys of its "x-distinct" properties
     std::vector<std::string> distinct_values;  // object: the union of their enum literals (at most 64)
     std::vector<int> distinct_index;           // enum under x-distinct: each literal's index in distinct_values
+    std::vector<uint64_t> groups;  // enum (per sorted literal) / number enum (per number_forms): "x-stated-in" bits
+    uint64_t grouped = 0;          // object: keys whose value node has groups
+    uint64_t eligible = ~uint64_t(0);  // object: groups that state a value for each required grouped key
+    std::vector<std::string> grouped_forms;  // object: "unit form" of its grouped number enums (at most 64)
+    std::vector<int> form_index;             // grouped number enum with a unit: each form's index in grouped_forms
+    std::string unit;                        // number enum: the catalog's "x-unit" (numbers of one unit differ)
   };
   int compile(const nlohmann::json& schema, const std::string& where);
   bool feed_json(State& s, char c) const;
@@ -93,6 +106,8 @@ class ToolCallGrammar {
   bool number_feasible(const Frame& f, const Node& n) const;
   bool number_complete(const Frame& f, const Node& n) const;
   uint64_t unavailable_keys(const Frame& f, const Node& n) const;  // object frame: keys that may not come next
+  uint64_t excluded_by_groups(const Node& value, uint64_t live) const;  // literals / forms stated in none of `live`
+  uint64_t excluded_as_used(const Node& value, uint64_t used) const;    // forms another grouped number took
 
   ToolGrammarOptions opt_;
   std::vector<Node> nodes_;
@@ -105,15 +120,21 @@ class ToolCallGrammar {
 // top-level argument named in `keys` keeps only the values that `context` names — the value itself
 // ("right_asis") or its words ("portal vein" for portal_vein), case-insensitively, between non-identifier
 // characters. A number or integer argument named in `keys` becomes an enum of the numbers the context states
-// (within its minimum and maximum; whole numbers for integers). An argument the context names no value for is
-// left whole, and so is every other argument.
+// (within its minimum and maximum; whole numbers for integers) — with the catalog's "x-unit", the numbers the
+// context writes with that unit, so a force takes one of the forces the guideline states, not its speeds. An
+// argument the context names no value for is left whole, and so is every other argument.
 // The agent follows the retrieved guideline, which names its organ, landmarks and instructions; restricting the
 // decoder to them turns "which of 27 landmarks" into "which of the two the guideline names".
+// With `group_by_line`, each restricted value also lists the lines of `context` that state it ("x-stated-in"), so
+// the decoder takes a call's grounded values from one line together: the guideline validator requires every value
+// of a step's call to be stated in that step's text (one line of the rendered guideline), so the reference call
+// is always allowed, and a sweep's force then comes with the sweep's speed, not with the capture's.
 nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::string_view context,
-                                         const std::vector<std::string>& keys);
+                                         const std::vector<std::string>& keys, bool group_by_line = false);
 // The numbers `context` states, in order, each once: digit runs (with an optional fraction) that do not start
-// inside a word ("t12", "rib8") — integers as JSON integers, the rest as doubles.
-std::vector<nlohmann::json> context_numbers(std::string_view context);
+// inside a word ("t12", "rib8") — integers as JSON integers, the rest as doubles. With a `unit`, only those the
+// text writes with it ("19 mm/s" for "mm/s", not "10 mm/s" for "mm"; common/text.h unit_follows).
+std::vector<nlohmann::json> context_numbers(std::string_view context, const std::string& unit = "");
 // The arguments of the handbook catalog that decoding grounds in the retrieved guideline by default: the names
 // (organ, side, landmarks, orientation, pose, instruction) and the numbers (speeds, forces, thresholds,
 // durations). The guideline validator requires every call value to be stated in its step's text

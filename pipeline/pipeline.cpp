@@ -42,6 +42,7 @@ void read_config(ConfigReader& r, EvalStageConfig& c) {
   r.optional("max_think_chars", c.max_think_chars);
   r.optional("context_enums", c.context_enums);
   r.optional("sorted_keys", c.sorted_keys);
+  r.optional("one_step_values", c.one_step_values);
   r.optional("batch_size", e.batch_size);
   r.one_of("closed_loop", e.closed_loop, {"parallel", "lockstep"});
   r.optional("workers", e.workers);
@@ -97,7 +98,8 @@ json to_json(const PipelineConfig& c) {
            {{"split", e.split}, {"step_seeds", e.step_seeds}, {"max_steps_per_guideline", e.max_steps_per_guideline},
             {"success_seeds", e.success_seeds}, {"first_seed", e.first_seed}, {"max_episode_steps", e.max_episode_steps},
             {"max_new_tokens", c.eval.max_new_tokens}, {"max_think_chars", c.eval.max_think_chars},
-            {"context_enums", c.eval.context_enums}, {"sorted_keys", c.eval.sorted_keys}, {"batch_size", e.batch_size},
+            {"context_enums", c.eval.context_enums}, {"sorted_keys", c.eval.sorted_keys},
+            {"one_step_values", c.eval.one_step_values}, {"batch_size", e.batch_size},
             {"closed_loop", e.closed_loop}, {"workers", e.workers}, {"expert", c.eval.expert}}}};
   if (!c.base_continue_config.empty()) j["base_continue_config"] = c.base_continue_config;  // absent before it existed
   return j;
@@ -187,6 +189,7 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
     mo.max_think_chars = ec.max_think_chars;
     mo.context_enum_keys = ec.context_enums;
     mo.sorted_keys = ec.sorted_keys;
+    mo.one_step_values = ec.one_step_values;
     mo.chat_template = tmpl;
     auto m = std::make_unique<ModelPolicy>(model_dir, hb.catalog.openai_tools(), mo);
     model = m.get();
@@ -198,7 +201,7 @@ json eval_stage(const Handbook& hb, const EvalStageConfig& ec, const std::string
   const EvalOptions& eo = ec.run;
   json extra = {{"policy", policy->name()}, {"constrained", true}, {"max_new_tokens", ec.max_new_tokens},
                 {"max_think_chars", ec.max_think_chars}, {"context_enum_keys", ec.context_enums},
-                {"sorted_keys", ec.sorted_keys}, {"step_seeds", eo.step_seeds},
+                {"sorted_keys", ec.sorted_keys}, {"one_step_values", ec.one_step_values}, {"step_seeds", eo.step_seeds},
                 {"success_seeds", eo.success_seeds}, {"first_seed", eo.first_seed}, {"batch_size", eo.batch_size},
                 {"closed_loop", eo.closed_loop}, {"workers", eo.workers}, {"wall_s", seconds_since(t0)}};
   if (model) extra["generation"] = model->generation_stats();

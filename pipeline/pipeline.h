@@ -40,6 +40,7 @@ struct EvalStageConfig {
   // ModelPolicyOptions::context_enum_keys / sorted_keys: decoding grounded in the retrieved guideline.
   std::vector<std::string> context_enums = model::default_context_keys();
   bool sorted_keys = true;
+  bool one_step_values = true;  // ModelPolicyOptions::one_step_values
   bool expert = true;  // also evaluate the expert (the ceiling)
 };
 void read_config(ConfigReader& r, EvalStageConfig& c);

@@ -16,7 +16,7 @@ namespace {
 
 const std::vector<std::string> kKeywords = {"type",      "description", "enum",      "minimum",
                                             "maximum",   "minLength",   "maxLength", "properties",
-                                            "required",  "additionalProperties", "items", "x-distinct"};
+                                            "required",  "additionalProperties", "items", "x-distinct", "x-unit"};
 const std::vector<std::string> kTypes = {"string", "number", "integer", "boolean", "object", "array"};
 
 Schema parse_at(const json& j, const std::string& ptr, const Document* doc) {
@@ -64,6 +64,12 @@ Schema parse_at(const json& j, const std::string& ptr, const Document* doc) {
         if (!d.is_string()) fail(where(kp), "\"x-distinct\" entries must be strings");
         s.distinct.push_back(d.get<std::string>());
       }
+    } else if (k == "x-unit") {
+      // a russ extension: the unit a guideline writes after the value ("mm/s", "N"); the guideline validator
+      // requires it there, and grounded decoding takes only numbers written with it (model/tool_constraint.h)
+      if (!v.is_string() || v.get<std::string>().empty()) fail(where(kp), "\"x-unit\" must be a non-empty string");
+      if (j.contains("type") && j["type"] != "number" && j["type"] != "integer")
+        fail(where(kp), "\"x-unit\" applies to numbers only");
     } else if (k == "items") {
       s.items = std::make_shared<Schema>(parse_at(v, kp, doc));
     } else {

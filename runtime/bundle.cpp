@@ -225,7 +225,7 @@ json export_bundle(const ExportOptions& opt) {
     const json rc = read_json(run + "/config.json");
     if (rc.contains("eval") && rc["eval"].is_object()) {
       eval_settings = json::object();
-      for (const char* k : {"max_episode_steps", "max_new_tokens", "max_think_chars", "context_enums", "sorted_keys",
+      for (const char* k : {"max_episode_steps", "max_new_tokens", "max_think_chars", "context_enums", "sorted_keys", "one_step_values",
                             "first_seed", "success_seeds", "split"})
         if (rc["eval"].contains(k)) eval_settings[k] = rc["eval"][k];
       eval_settings["source"] = fs::absolute(run + "/config.json").lexically_normal().string() + " /eval";

@@ -15,6 +15,8 @@ void apply_decoding_settings(const Bundle& b, ModelPolicyOptions& mo) {
       if (k.is_string()) mo.context_enum_keys.push_back(k.get<std::string>());
   }
   if (sorted.is_boolean()) mo.sorted_keys = sorted.get<bool>();
+  const nlohmann::json one_step = b.eval_setting_json("one_step_values");
+  if (one_step.is_boolean()) mo.one_step_values = one_step.get<bool>();
 }
 
 std::unique_ptr<ModelPolicy> bundle_policy(const Bundle& b, const ToolCatalog& catalog, bool constrained, int max_new_tokens) {

@@ -16,7 +16,8 @@
 
 namespace russ::rt {
 
-// The grounded-decoding settings the run's evaluation used (eval_settings "context_enums", "sorted_keys"), where
+// The grounded-decoding settings the run's evaluation used (eval_settings "context_enums", "sorted_keys",
+// "one_step_values"), where
 // recorded; a bundle from before they were recorded keeps ModelPolicyOptions' defaults.
 void apply_decoding_settings(const Bundle& b, ModelPolicyOptions& mo);
 

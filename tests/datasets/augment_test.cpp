@@ -152,3 +152,101 @@ TEST(Augment, NameRelabellingRenamesOrgansAndLandmarksInEveryTextAndCall) {
   }
   EXPECT_GT(plans, 0);
 }
+
+namespace {
+bool states_value(const std::string& text, const json& v) {
+  if (v.is_string()) return text::names_identifier(text, v.get<std::string>());
+  if (v.is_number()) return text::states_number(text::lower(text), v.get<double>());
+  return true;
+}
+}  // namespace
+
+TEST(Augment, RestructuringDropsAndBorrowsStepsThatStillStateTheirValues) {
+  const auto donors = handbook().split("train");
+  int dropped = 0, borrowed = 0, unchanged = 0;
+  for (const Guideline* g : donors) {
+    for (uint64_t seed = 0; seed < 12; ++seed) {
+      std::vector<std::string> changes;
+      const Guideline r = augment_structure(*g, donors, handbook().catalog, seed, &changes);
+      if (changes.empty()) ++unchanged;
+      for (const auto& c : changes) (c.rfind("dropped ", 0) == 0 ? dropped : borrowed) += 1;
+      // the examination's spine and its ends are kept, in order
+      for (const char* id : {"capture", "plan", "sweep", "done", "give_up"}) EXPECT_GE(r.step_index(id), 0) << g->id << " " << id;
+      EXPECT_LT(r.step_index("capture"), r.step_index("plan"));
+      EXPECT_LT(r.step_index("plan"), r.step_index("sweep"));
+      EXPECT_TRUE(r.steps.back().terminal) << g->id;
+      EXPECT_FALSE(r.step_index("relax") >= 0 && r.step_index("breath") >= 0) << g->id << " seed " << seed;
+      std::set<std::string> ids;
+      for (const auto& st : r.steps) {
+        EXPECT_TRUE(ids.insert(st.id).second) << g->id << ": step '" << st.id << "' twice";
+        if (st.then) {
+          EXPECT_GE(r.step_index(st.then->step), 0) << g->id << ": " << st.id << " jumps nowhere";
+        }
+        if (st.call.arguments.contains("organ")) {
+          EXPECT_EQ(st.call.arguments["organ"], g->organ) << g->id << " " << st.id;
+        }
+        const ToolSpec* spec = handbook().catalog.find(st.call.name);
+        ASSERT_NE(spec, nullptr);
+        for (const auto& k : spec->scoring) {
+          if (!k.mentioned || !st.call.arguments.contains(k.key)) continue;
+          EXPECT_TRUE(states_value(st.text, st.call.arguments[k.key])) << g->id << " seed " << seed << " step " << st.id
+                                                                        << " does not state " << k.key << ": " << st.text;
+        }
+        EXPECT_TRUE(handbook().catalog.validate(st.call).empty()) << g->id << " " << st.id;
+      }
+      // deterministic per seed
+      std::vector<std::string> again;
+      const Guideline r2 = augment_structure(*g, donors, handbook().catalog, seed, &again);
+      EXPECT_EQ(changes, again);
+      EXPECT_EQ(r.render(), r2.render());
+    }
+  }
+  EXPECT_GT(dropped, 30);
+  EXPECT_GT(borrowed, 30);
+  EXPECT_LT(unchanged, 6);  // a copy nearly always differs from its guideline
+}
+
+TEST(Augment, ABorrowedStepNamesTheGuidelinesOwnOrgan) {
+  // The aorta guideline has no breath hold: some seed borrows one (with its release) from a donor, and the
+  // borrowed texts name the aorta, not the donor's organ.
+  const Guideline& g = handbook().get("aorta_abdominal");
+  const auto donors = handbook().split("train");
+  bool found = false;
+  for (uint64_t seed = 0; seed < 60 && !found; ++seed) {
+    const Guideline r = augment_structure(g, donors, handbook().catalog, seed);
+    const int b = r.step_index("breath");
+    if (b < 0) continue;
+    found = true;
+    EXPECT_LT(b, r.step_index("sweep"));
+    EXPECT_GT(r.step_index("release"), r.step_index("sweep"));
+    for (const char* other : {"gallbladder", "liver", "pancreas", "spleen", "IVC"})
+      EXPECT_FALSE(text::contains_whole_word(r.steps[static_cast<size_t>(b)].text, other)) << r.steps[static_cast<size_t>(b)].text;
+  }
+  EXPECT_TRUE(found);
+}
+
+TEST(Augment, BuildRunsTheExpertOnRestructuredGuidelines) {
+  std::string out;
+  DatasetConfig c = redraw_all("kidney_left_flank", 4, out);
+  c.augment.structure = 1.0;
+  const DatasetReport rep = build_dataset(handbook(), c, out);
+  EXPECT_EQ(rep.manifest["augment"]["restructured_guideline_copies"].get<size_t>(), 4u);
+  std::istringstream in(read_file(out + "/train.jsonl"));
+  std::string line;
+  int n = 0;
+  std::set<std::string> renders;
+  while (std::getline(in, line)) {
+    const TraceExample ex = parse_record(json::parse(line), "line " + std::to_string(++n));
+    ASSERT_TRUE(ex.metadata.contains("structure_changed")) << "line " << n;
+    EXPECT_FALSE(ex.metadata["structure_changed"].empty());
+    renders.insert(ex.prompt.guideline);
+    // a refinement the expert calls is the guideline's own (kept, or borrowed and renamed to the kidney)
+    const std::string& gtext = ex.prompt.guideline;
+    if (ex.call.name == "refine_trajectory") {
+      EXPECT_NE(gtext.find("Segment the kidney"), std::string::npos) << gtext;
+    }
+  }
+  EXPECT_GT(n, 0);
+  EXPECT_GT(renders.size(), 1u);  // four seeds, different workflows
+  EXPECT_EQ(renders.count(handbook().get("kidney_left_flank").render()), 0u);
+}

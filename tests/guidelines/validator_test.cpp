@@ -66,6 +66,8 @@ INSTANTIATE_TEST_SUITE_P(
         BrokenCase{"bad_argument.yaml", "argument 'speed_mm_s' is 150, above the maximum 100", 27},
         BrokenCase{"unstated_value.yaml", "never states force_n = 6", 27},
         BrokenCase{"number_inside_word.yaml", "never states force_n = 5", 27},
+        BrokenCase{"shared_number.yaml", "arguments force_step_n and max_force_n both take 10", 32},
+        BrokenCase{"value_without_unit.yaml", "states force_n = 6 without its unit; write \"6 N\"", 27},
         BrokenCase{"bad_condition_value.yaml", "'bad' is not a value of 'contact'", 35},
         BrokenCase{"unknown_variable.yaml", "unknown observation 'contakt' (did you mean 'contact'?)", 35},
         BrokenCase{"bad_goto.yaml", "goto target 'swep' is not a step id", 33},

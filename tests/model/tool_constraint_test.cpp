@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
+#include "common/units.h"
 #include "model/tool_constraint.h"
 #include "tests/model/test_util.h"
 
@@ -180,7 +181,7 @@ TEST(ContextEnums, NumericArgumentsTakeOnlyTheNumbersTheContextStates) {
                 R"(, "min_confidence": )" + conf + "}}");
   };
   EXPECT_TRUE(g.accepts(contact("2", "20", "0.6")));
-  EXPECT_TRUE(g.accepts(contact("2", "12", "0.6")));
+  EXPECT_FALSE(g.accepts(contact("2", "12", "0.6")));  // the forces are the numbers written with N; 12 is a rib
   EXPECT_FALSE(g.accepts(contact("20", "2", "0.6")));  // force_step_n stops at 10
   EXPECT_FALSE(g.accepts(contact("2.5", "20", "0.6")));
   EXPECT_FALSE(g.accepts(contact("2", "21", "0.6")));
@@ -190,6 +191,81 @@ TEST(ContextEnums, NumericArgumentsTakeOnlyTheNumbersTheContextStates) {
   EXPECT_FALSE(context_states_value(ctx, 8));
   // The unrestricted catalog accepts any value in range.
   EXPECT_TRUE(ToolCallGrammar(handbook_tools()).accepts(contact("2.5", "21", "0.65")));
+}
+
+// The catalog's x-unit: a speed takes the numbers written with mm/s, a force those with N, a distance those
+// with mm ("10 mm/s" is no distance), a duration those with s.
+TEST(ContextEnums, NumbersWithAUnitTakeOnlyTheValuesTheContextWritesWithIt) {
+  const std::string ctx = "Move at 40 mm/s. Scan at 12 mm/s with 8 N. Raise by 1.5 N up to 14 N. If it lies more than "
+                          "10 mm off, shift by at most 30 mm. Hold the breath for 15 s. Confidence 0.55.";
+  EXPECT_EQ(nlohmann::json(context_numbers(ctx, "mm/s")), nlohmann::json::parse("[40, 12]"));
+  EXPECT_EQ(nlohmann::json(context_numbers(ctx, "N")), nlohmann::json::parse("[8, 1.5, 14]"));
+  EXPECT_EQ(nlohmann::json(context_numbers(ctx, "mm")), nlohmann::json::parse("[10, 30]"));
+  EXPECT_EQ(nlohmann::json(context_numbers(ctx, "s")), nlohmann::json::parse("[15]"));
+  const ToolCallGrammar g(restrict_enums_to_context(handbook_tools(), ctx, default_context_keys()));
+  auto sweep = [](const std::string& force, const std::string& speed) {
+    return wrap(R"({"name": "execute_robot", "arguments": {"force_n": )" + force + R"(, "purpose": "scan", "speed_mm_s": )" +
+                speed + R"(, "target": "trajectory"}})");
+  };
+  EXPECT_TRUE(g.accepts(sweep("8", "12")));
+  EXPECT_TRUE(g.accepts(sweep("14", "40")));   // another stated force and speed: the unit narrows, it does not choose
+  EXPECT_FALSE(g.accepts(sweep("12", "12")));  // 12 is a speed here, not a force
+  EXPECT_FALSE(g.accepts(sweep("8", "30")));   // 30 is a distance
+  auto refine = [](const std::string& shift, const std::string& tol) {
+    return wrap(R"({"name": "refine_trajectory", "arguments": {"max_shift_mm": )" + shift + R"(, "organ": "aorta", "tolerance_mm": )" +
+                tol + "}}");
+  };
+  EXPECT_TRUE(g.accepts(refine("30", "10")));
+  EXPECT_FALSE(g.accepts(refine("40", "10")));  // 40 mm/s is a speed
+  // text: the unit must follow the number and end the word
+  EXPECT_TRUE(russ::text::states_number_with_unit(ctx, 12, "mm/s"));
+  EXPECT_FALSE(russ::text::states_number_with_unit(ctx, 12, "mm"));
+  EXPECT_FALSE(russ::text::states_number_with_unit(ctx, 5, "N"));  // 1.5 N states 1.5, not 5
+  EXPECT_TRUE(russ::text::states_number_with_unit("at 8N", 8, "N"));
+  EXPECT_FALSE(russ::text::states_number_with_unit("at 8 Nm", 8, "N"));
+}
+
+// x-stated-in (restrict_enums_to_context with group_by_line): a call's grounded values come from one line.
+TEST(ContextEnums, GroupedByLineACallTakesAllItsGroundedValuesFromOneLine) {
+  const std::string ctx = "1. Move to rgbd_overview at 40 mm/s.\n2. Scan at 12 mm/s with 8 N.\n"
+                          "3. Raise by 1.5 N up to 14 N; good contact is 0.55.\n4. Shift by at most 12 mm.";
+  ToolGrammarOptions o;
+  o.sorted_keys = true;
+  const ToolCallGrammar grouped(restrict_enums_to_context(handbook_tools(), ctx, default_context_keys(), true), o);
+  const ToolCallGrammar loose(restrict_enums_to_context(handbook_tools(), ctx, default_context_keys(), false), o);
+  auto sweep = [](const std::string& force, const std::string& speed) {
+    return wrap(R"({"name": "execute_robot", "arguments": {"force_n": )" + force + R"(, "purpose": "scan", "speed_mm_s": )" +
+                speed + R"(, "target": "trajectory"}})");
+  };
+  EXPECT_TRUE(grouped.accepts(sweep("8", "12")));
+  EXPECT_FALSE(grouped.accepts(sweep("14", "12")));  // 14 N is the contact step's limit, 12 mm/s the sweep's speed
+  EXPECT_FALSE(grouped.accepts(sweep("8", "40")));
+  EXPECT_TRUE(loose.accepts(sweep("14", "12")));
+  EXPECT_TRUE(loose.accepts(sweep("8", "40")));
+  const std::string capture = wrap(R"({"name": "execute_robot", "arguments": {"pose": "rgbd_overview", "purpose": "rgbd_capture", "speed_mm_s": 40, "target": "pose"}})");
+  EXPECT_TRUE(grouped.accepts(capture));
+  EXPECT_FALSE(grouped.accepts(wrap(R"({"name": "execute_robot", "arguments": {"pose": "rgbd_overview", "purpose": "rgbd_capture", "speed_mm_s": 12, "target": "pose"}})")));
+  // an optional grouped key whose values lie in no live line cannot be started: after the sweep's force, no pose
+  auto fed = [&](const std::string& prefix) {
+    ToolCallGrammar::State st = grouped.initial();
+    return grouped.feed(st, prefix);
+  };
+  EXPECT_TRUE(fed(R"(<think>x</think><tool>{"name": "execute_robot", "arguments": {"force_n": 8, "p)"));
+  EXPECT_FALSE(fed(R"(<think>x</think><tool>{"name": "execute_robot", "arguments": {"force_n": 8, "pose)"));
+  EXPECT_TRUE(fed(R"(<think>x</think><tool>{"name": "execute_robot", "arguments": {"force_n": 8, "purpose)"));
+  auto contact = [](const std::string& step, const std::string& max, const std::string& conf) {
+    return wrap(R"({"name": "adjust_contact", "arguments": {"force_step_n": )" + step + R"(, "max_force_n": )" + max +
+                R"(, "min_confidence": )" + conf + "}}");
+  };
+  EXPECT_TRUE(grouped.accepts(contact("1.5", "14", "0.55")));
+  EXPECT_FALSE(grouped.accepts(contact("1.5", "8", "0.55")));
+  EXPECT_FALSE(grouped.accepts(contact("1.5", "1.5", "0.55")));  // each stated number fills one argument
+  EXPECT_TRUE(loose.accepts(contact("1.5", "1.5", "0.55")));
+  EXPECT_TRUE(fed(R"(<think>x</think><tool>{"name": "adjust_contact", "arguments": {"force_step_n": 1.5, "max_force_n": 1)"));
+  EXPECT_FALSE(fed(R"(<think>x</think><tool>{"name": "adjust_contact", "arguments": {"force_step_n": 1.5, "max_force_n": 1.)"));
+  // 12 is stated with mm/s in line 2 and with mm in line 4: a refinement's shift is line 4's — and a refinement
+  // needs two distances, which line 4 does not state, so the grouping falls back to independent values there
+  EXPECT_TRUE(grouped.accepts(wrap(R"({"name": "refine_trajectory", "arguments": {"max_shift_mm": 12, "organ": "liver", "tolerance_mm": 12}})")));
 }
 
 // sorted_keys: arguments only in the renderer's (sorted) order, and no required key may be skipped.

@@ -215,6 +215,34 @@ TEST(DeployModel, EveryGuidelineStatesTheValuesOfItsContextRestrictedArguments) 
   }
 }
 
+// One-step values are sound on the handbook: every step's reference call, in the renderer's form, passes the
+// grammar grounded in its own guideline with values grouped by line — and the grouping is not vacuous: a sweep
+// whose force comes from another step's line is refused where the ungrouped grammar takes it.
+TEST(DeployModel, EveryReferenceCallPassesItsGuidelinesOneStepGrammar) {
+  model::ToolGrammarOptions o;
+  o.sorted_keys = true;
+  int refused_elsewhere = 0;
+  for (const Guideline* gp : handbook().split("all")) {
+    const Guideline& g = *gp;
+    const json tools = handbook().catalog.openai_tools();
+    const auto keys = ModelPolicyOptions::default_context_enum_keys();
+    const model::ToolCallGrammar grouped(model::restrict_enums_to_context(tools, g.render(), keys, true), o);
+    const model::ToolCallGrammar loose(model::restrict_enums_to_context(tools, g.render(), keys, false), o);
+    json sweep_speed, other_force;  // as the guideline writes them (14, not 14.0)
+    for (const GuidelineStep& s : g.steps) {
+      EXPECT_TRUE(grouped.accepts(render_response("Next is the step.", s.call))) << g.id << " step " << s.id;
+      if (s.id == "sweep" && s.call.arguments.contains("speed_mm_s")) sweep_speed = s.call.arguments["speed_mm_s"];
+      if (s.call.name == "adjust_contact" && s.call.arguments.contains("max_force_n")) other_force = s.call.arguments["max_force_n"];
+    }
+    if (sweep_speed.is_null() || other_force.is_null()) continue;
+    ToolCall mixed{"execute_robot", {{"target", "trajectory"}, {"purpose", "scan"}, {"speed_mm_s", sweep_speed}, {"force_n", other_force}}};
+    const std::string r = render_response("Scan.", mixed);
+    EXPECT_TRUE(loose.accepts(r)) << g.id;
+    if (!grouped.accepts(r)) ++refused_elsewhere;
+  }
+  EXPECT_GE(refused_elsewhere, 15);  // nearly every guideline: the contact step's force limit is not the sweep's force
+}
+
 namespace {
 
 int run_russ(const std::string& args, std::string* output) {
