@@ -66,6 +66,7 @@ std::vector<uint64_t> stated_in(const nlohmann::json& schema, const std::vector<
     }
     by_value.emplace_back(en[i].dump(), mask);
   }
+  if (texts.size() > 64) fail(loc, "\"x-stated-in\" on more than 64 enum values", "the constrained decoder tracks at most 64 per property");
   std::vector<uint64_t> out;
   for (const std::string& t : texts) {
     uint64_t mask = 0;
@@ -683,9 +684,9 @@ nlohmann::json restrict_enums_to_context(const nlohmann::json& tools, std::strin
   if (!out.is_array()) return out;
   const std::vector<std::string> lines = text::split(std::string(context), '\n');
   // x-stated-in: per kept value the lines that state it; none when a value is stated across lines or the
-  // context has more lines than a group mask holds
+  // context has more lines (or the property more values) than a group mask holds
   auto group = [&](nlohmann::json& schema, const std::string& unit) {
-    if (!group_by_line || lines.size() > 64) return;
+    if (!group_by_line || lines.size() > 64 || schema["enum"].size() > 64) return;
     nlohmann::json si = nlohmann::json::array();
     for (const nlohmann::json& v : schema["enum"]) {
       nlohmann::json at = nlohmann::json::array();
