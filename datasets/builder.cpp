@@ -207,7 +207,7 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
       if (restructure_episode(cfg.augment, g->id, seed)) {
         std::vector<std::string> steps_changed;
         copy = augment_structure(*g, donors, hb.catalog, seed, &steps_changed);
-        restructured[key] = steps_changed;
+        if (!steps_changed.empty()) restructured[key] = steps_changed;  // a guideline with nothing to change stays itself
       }
       copy = augment_values(copy, hb.catalog, seed, cfg.augment.spread, &changes);
       json ch = json::array();
