@@ -147,7 +147,7 @@ std::vector<rt::ScanOutcome> scan_parallel(const Handbook& hb, const std::vector
         for (size_t j = next++; j < jobs.size(); j = next++) {
           const Guideline& g = *jobs[j].first;
           const uint64_t seed = jobs[j].second;
-          rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed));
+          rt::ExpertPolicy expert(std::make_shared<WorkflowRationale>(seed, &hb.catalog));
           out[j] = rt::run_sim_scan(hb, g, seed, &expert, "", {}, g.queries[seed % g.queries.size()]);
           std::lock_guard<std::mutex> lk(m);
           done(g);

@@ -84,17 +84,27 @@ std::string sarg(const json& a, const char* key) {
 }
 
 // "k v, k v" in the catalog's own key names — the reasoning names every value it copies, and, being
-// key-value shaped rather than handbook prose, never quotes guideline text.
-std::string key_values(const json& a, const std::vector<std::string>& skip = {}) {
+// key-value shaped rather than handbook prose, never quotes guideline text. Keys in `order` come first, in that
+// order; the rest follow alphabetically. A step states a tool's values in a natural order (from the start to the
+// end landmark, the off-centre tolerance before the largest shift, the force step before the force ceiling), and
+// the catalog's "required" list follows it, so listing the values in that order lets a model copy two values of
+// one kind in the order the step gives them (docs/notes/issue-6.md, Session 9).
+std::string key_values(const json& a, const std::vector<std::string>& order, const std::vector<std::string>& skip) {
+  std::vector<std::string> keys;
+  for (const auto& k : order)
+    if (a.contains(k)) keys.push_back(k);
+  for (auto it = a.begin(); it != a.end(); ++it)
+    if (std::find(keys.begin(), keys.end(), it.key()) == keys.end()) keys.push_back(it.key());
   std::vector<std::string> kv;
-  for (auto it = a.begin(); it != a.end(); ++it) {
-    if (std::find(skip.begin(), skip.end(), it.key()) != skip.end()) continue;
-    kv.push_back(it.key() + " " + (it.value().is_string() ? it.value().get<std::string>() : num(it.value())));
+  for (const auto& k : keys) {
+    if (std::find(skip.begin(), skip.end(), k) != skip.end()) continue;
+    const json& v = a[k];
+    kv.push_back(k + " " + (v.is_string() ? v.get<std::string>() : num(v)));
   }
   return text::join(kv, ", ");
 }
 
-std::string action(const ToolCall& call, std::mt19937& rng) {
+std::string action(const ToolCall& call, const ToolCatalog* catalog, std::mt19937& rng) {
   const json& a = call.arguments;
   std::string head;
   std::vector<std::string> skip;
@@ -120,7 +130,8 @@ std::string action(const ToolCall& call, std::mt19937& rng) {
   } else {
     head = std::string(pick({"call ", "use ", "next tool "}, rng)) + call.name;
   }
-  const std::string kv = key_values(a, skip);
+  const ToolSpec* spec = catalog ? catalog->find(call.name) : nullptr;
+  const std::string kv = key_values(a, spec ? spec->parameters.required : std::vector<std::string>{}, skip);
   return head + " (" + call.name + (kv.empty() ? "" : ": " + kv) + ")";
 }
 
@@ -177,7 +188,7 @@ std::string write_rationale(const RationaleInput& in, std::mt19937& rng) {
     parts.push_back(std::string(pick({"Next is step ", "Now step ", "The guideline continues with step "}, rng)) +
                     std::to_string(n) + ".");
   }
-  std::string act = action(in.call, rng);
+  std::string act = action(in.call, in.catalog, rng);
   if (!act.empty()) act[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(act[0])));
   parts.push_back(act + pick({", as the step states.", ".", ", using the values in the guideline."}, rng));
   return text::join(parts, " ");
@@ -208,7 +219,7 @@ std::string WorkflowRationale::write(const Guideline& g, int step, const rt::His
          std::to_string(d.step + 1) + ")", "the two implementations of the annotation semantics must agree; this is a bug");
   std::mt19937 rng(static_cast<uint32_t>(seed_ * 1000003u + h.steps.size() * 7919u + 11u));
   const std::string last = h.steps.empty() || !h.steps.back().call ? "" : h.steps.back().call->name;
-  return write_rationale({&g, d, g.steps[static_cast<size_t>(step)].call, &vars, last}, rng);
+  return write_rationale({&g, d, g.steps[static_cast<size_t>(step)].call, &vars, last, catalog_}, rng);
 }
 
 }  // namespace russ

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "guidelines/workflow.h"
+#include "reward/catalog.h"
 #include "reward/tool_call.h"
 #include "runtime/expert.h"
 
@@ -19,6 +20,10 @@ struct RationaleInput {
   ToolCall call;                   // the call being made
   const ObservationVars* vars = nullptr;  // the latest observation variables
   std::string last_tool;           // "" at the first step
+  // The call's tool in this catalog lists its arguments in its "required" order (the order a guideline step
+  // states them in: start before end, tolerance before the largest shift), optional ones after; without a
+  // catalog, alphabetically.
+  const ToolCatalog* catalog = nullptr;
 };
 
 std::string write_rationale(const RationaleInput& in, std::mt19937& rng);
@@ -31,11 +36,13 @@ std::string describe_condition(const Condition& c, const ObservationVars& vars, 
 // it too, so a model is scored on histories that read like the ones it was trained on.
 class WorkflowRationale : public rt::RationaleWriter {
  public:
-  explicit WorkflowRationale(uint64_t seed) : seed_(seed) {}
+  // `catalog` (kept by pointer, must outlive the writer) orders each call's arguments as RationaleInput says.
+  explicit WorkflowRationale(uint64_t seed, const ToolCatalog* catalog = nullptr) : seed_(seed), catalog_(catalog) {}
   std::string write(const Guideline& g, int step, const rt::History& h) const override;
 
  private:
   uint64_t seed_;
+  const ToolCatalog* catalog_;
 };
 
 }  // namespace russ

@@ -403,7 +403,7 @@ TraceEpisode SyntheticTaskGenerator::run_episode(const SyntheticTask& task, uint
     t.guideline_step = st.id;
     t.source = "synthetic";
     t.branch = d.via_jump ? "repeat" : !d.skipped.empty() ? "skip" : "linear";
-    t.response = render_response(write_rationale({&task.guideline, d, st.call, &vars, last_tool}, think_rng), st.call);
+    t.response = render_response(write_rationale({&task.guideline, d, st.call, &vars, last_tool, &task.catalog}, think_rng), st.call);
     const ToolSpec& spec = task.catalog.get(st.call.name);
     if (!spec.terminal) {
       std::vector<std::string> facts;

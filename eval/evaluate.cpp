@@ -240,7 +240,7 @@ EvalRun evaluate_policy(const Handbook& hb, rt::Policy& policy, const EvalOption
         const uint64_t seed = opt.first_seed + static_cast<uint64_t>(s);
         // The reference expert writes its reasoning as the SFT traces do (datasets/rationale.h), so the
         // history a model is scored on reads like the histories it was trained on.
-        rt::ExpertPolicy reference(std::make_shared<WorkflowRationale>(seed));
+        rt::ExpertPolicy reference(std::make_shared<WorkflowRationale>(seed, &hb.catalog));
         const rt::ScanOutcome ref = rt::run_sim_scan(hb, *g, seed, &reference, "", eo);
         const rt::History& full = ref.episode.history;
         for (size_t k = 0; k < full.steps.size(); ++k) {

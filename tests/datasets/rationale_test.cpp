@@ -80,3 +80,62 @@ TEST(Rationale, EveryStepOfEveryTrainingGuidelineGetsARationale) {
     }
   }
 }
+
+TEST(Rationale, ValuesAreListedInTheCatalogsRequiredOrderWhenItHasOne) {
+  // The refinement step states the off-centre tolerance before the largest shift, and so does the catalog's
+  // "required" list; alphabetically max_shift_mm would come first and a model copying the step's first
+  // distance into the first key would swap them.
+  const Guideline& g = hb().get("aorta_abdominal");
+  size_t refine = 0, plan = 0;
+  for (size_t i = 0; i < g.steps.size(); ++i) {
+    if (g.steps[i].id == "refine") refine = i;
+    if (g.steps[i].id == "plan") plan = i;
+  }
+  ASSERT_GT(refine, 0u);
+  ASSERT_GT(plan, 0u);
+  const ObservationVars v;
+  for (size_t i : {refine, plan}) {
+    StepDecision d;
+    d.step = static_cast<int>(i);
+    const ToolCall& call = g.steps[i].call;
+    std::mt19937 a(3), b(3);
+    const std::string ordered = write_rationale({&g, d, call, &v, "x", &hb().catalog}, a);
+    const std::string plain = write_rationale({&g, d, call, &v, "x"}, b);
+    const auto& required = hb().catalog.get(call.name).parameters.required;
+    ASSERT_GE(required.size(), 2u);
+    size_t last = 0;
+    for (const auto& key : required) {
+      const size_t at = ordered.find(key + " ");
+      ASSERT_NE(at, std::string::npos) << key << " in " << ordered;
+      EXPECT_GE(at, last) << key << " out of the catalog's order: " << ordered;
+      last = at;
+    }
+    // without a catalog the keys stay alphabetical (the base corpus and older traces read so)
+    EXPECT_LT(plain.find(call.name == "refine_trajectory" ? "max_shift_mm " : "end "),
+              plain.find(call.name == "refine_trajectory" ? "tolerance_mm " : "start "))
+        << plain;
+    EXPECT_NE(ordered, plain);
+  }
+}
+
+TEST(Rationale, TheExpertWritesItsTracesInTheCatalogsOrder) {
+  const Guideline& g = hb().get("aorta_abdominal");
+  size_t refine = 0;
+  for (size_t i = 0; i < g.steps.size(); ++i)
+    if (g.steps[i].id == "refine") refine = i;
+  // replaying to the refinement step: capture, plan, the optional voice steps, sweep, contact checked good
+  rt::History h;
+  GuidelineWorkflow w(g);
+  ObservationVars v{{"patient_moved", false}, {"contact", "good"}, {"contact_adjusted", false}};
+  StepDecision d = w.start(v);
+  while (d.step >= 0 && static_cast<size_t>(d.step) != refine) {
+    rt::StepRecord rec;
+    rec.call = g.steps[static_cast<size_t>(d.step)].call;
+    rec.result = json{{"status", "ok"}, {"observes", json(v)}};
+    h.steps.push_back(rec);
+    d = w.advance(v);
+  }
+  ASSERT_EQ(static_cast<size_t>(d.step), refine);
+  const std::string r = WorkflowRationale(7, &hb().catalog).write(g, d.step, h);
+  EXPECT_LT(r.find("tolerance_mm "), r.find("max_shift_mm ")) << r;
+}
