@@ -403,7 +403,9 @@ TraceEpisode SyntheticTaskGenerator::run_episode(const SyntheticTask& task, uint
     t.guideline_step = st.id;
     t.source = "synthetic";
     t.branch = d.via_jump ? "repeat" : !d.skipped.empty() ? "skip" : "linear";
-    t.response = render_response(write_rationale({&task.guideline, d, st.call, &vars, last_tool, &task.catalog}, think_rng), st.call);
+    // No catalog: the rationale lists values alphabetically, as in the corpus the committed models/base was trained
+    // on, so `russ train base --config configs/base.json` still rebuilds that base (models/base/README.md).
+    t.response = render_response(write_rationale({&task.guideline, d, st.call, &vars, last_tool}, think_rng), st.call);
     const ToolSpec& spec = task.catalog.get(st.call.name);
     if (!spec.terminal) {
       std::vector<std::string> facts;

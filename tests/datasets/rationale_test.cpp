@@ -110,7 +110,7 @@ TEST(Rationale, ValuesAreListedInTheCatalogsRequiredOrderWhenItHasOne) {
       EXPECT_GE(at, last) << key << " out of the catalog's order: " << ordered;
       last = at;
     }
-    // without a catalog the keys stay alphabetical (the base corpus and older traces read so)
+    // without a catalog the keys stay alphabetical (the synthetic base corpus and earlier traces read so)
     EXPECT_LT(plain.find(call.name == "refine_trajectory" ? "max_shift_mm " : "end "),
               plain.find(call.name == "refine_trajectory" ? "tolerance_mm " : "start "))
         << plain;
