@@ -76,7 +76,6 @@ std::string phrase(const Condition::Comparison& c, bool truth, const std::string
   return var + " is " + cmp + " " + num(v);
 }
 
-std::string arg(const json& a, const char* key) { return a.contains(key) ? num(a[key]) : "?"; }
 std::string sarg(const json& a, const char* key) {
   if (!a.contains(key) || !a[key].is_string()) return "?";
   std::string s = a[key].get<std::string>();

@@ -123,6 +123,7 @@ TEST(Rationale, TheExpertWritesItsTracesInTheCatalogsOrder) {
   size_t refine = 0;
   for (size_t i = 0; i < g.steps.size(); ++i)
     if (g.steps[i].id == "refine") refine = i;
+  ASSERT_GT(refine, 0u);
   // replaying to the refinement step: capture, plan, the optional voice steps, sweep, contact checked good
   rt::History h;
   GuidelineWorkflow w(g);
