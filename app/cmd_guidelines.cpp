@@ -81,15 +81,18 @@ int cmd_validate(const std::vector<std::string>& paths) {
   if (paths.empty()) {
     rep = validate_handbook(handbook_dir());
   } else {
-    std::vector<std::string> files;
+    std::vector<std::string> files, empty_dirs;
     for (const auto& p : paths) {
       if (is_directory(p)) {
-        for (const auto& f : list_files_recursive(p, {".yaml", ".yml"})) files.push_back(f);
+        const auto found = list_files_recursive(p, {".yaml", ".yml"});
+        if (found.empty()) empty_dirs.push_back(p);
+        files.insert(files.end(), found.begin(), found.end());
       } else {
         files.push_back(p);
       }
     }
     rep = validate_guideline_files(files, handbook_dir());
+    for (const auto& d : empty_dirs) rep.errors.push_back({Location{d}, "no guideline files (.yaml, .yml) in this directory"});
   }
   for (const auto& d : rep.errors) std::fprintf(stderr, "%s\n", d.str().c_str());
   if (!rep.ok()) {

@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <optional>
 
 #include "app/commands.h"
 #include "common/error.h"
@@ -9,6 +11,8 @@
 #include "common/source_map.h"
 #include "common/text.h"
 #include "model/checkpoint.h"
+#include "model/gguf.h"
+#include "model/gguf_model.h"
 #include "model/generate.h"
 #include "model/runtime.h"
 #include "model/tokenizer.h"
@@ -66,19 +70,16 @@ std::vector<std::string> read_corpus(const std::vector<std::string>& files) {
   return out;
 }
 
-model::Tokenizer load_model_tokenizer(const std::string& dir) {
-  const std::string path = dir + "/tokenizer.model";
-  if (!file_exists(path))
-    fail(Location{dir}, "no tokenizer.model in the model directory", "train one with `russ tokenizer train`");
-  return model::Tokenizer::load(path);
-}
-
 void cmd_info(const std::string& dir) {
-  const model::ModelConfig c = model::load_model_config(dir + "/config.json");
+  const bool gguf = model::is_gguf_path(dir);
+  std::optional<model::GgufFile> file;
+  if (gguf) file = model::GgufFile::open(dir);
+  const model::ModelConfig c = gguf ? model::gguf_model_config(*file) : model::load_model_config(dir + "/config.json");
   model::CausalLM m = model::load_pretrained(dir);
   std::printf("%s: %s (%s)\n", dir.c_str(), c.model_type.c_str(),
-              c.model_type == "qwen3" ? "Qwen3ForCausalLM" : "LlamaForCausalLM");
-  std::printf("  parameters   %lld (%s)\n", static_cast<long long>(m->num_parameters()), c.torch_dtype.c_str());
+              model::model_config_to_json(c)["architectures"][0].get<std::string>().c_str());
+  std::printf("  parameters   %lld (%s)\n", static_cast<long long>(m->num_parameters()),
+              gguf ? "dequantised to float32" : c.torch_dtype.c_str());
   std::printf("  vocab        %lld\n  hidden       %lld\n  intermediate %lld\n  layers       %lld\n",
               (long long)c.vocab_size, (long long)c.hidden_size, (long long)c.intermediate_size,
               (long long)c.num_hidden_layers);
@@ -86,11 +87,34 @@ void cmd_info(const std::string& dir) {
               (long long)c.num_key_value_heads, (long long)c.head_dim);
   std::printf("  rope_theta   %s\n  tied head    %s\n  q/k norm     %s\n", text::fmt_num(c.rope_theta).c_str(),
               c.tie_word_embeddings ? "yes" : "no", c.qk_norm ? "yes" : "no");
-  if (file_exists(dir + "/tokenizer.model")) {
-    const auto tok = model::Tokenizer::load(dir + "/tokenizer.model");
-    std::printf("  tokenizer    tokenizer.model, %d pieces\n", tok.vocab_size());
+  if (gguf) {
+    std::map<std::string, int> types;
+    for (const auto& t : file->tensors()) ++types[model::ggml_type_name(t.type)];
+    std::string list;
+    for (const auto& [t, n] : types) list += (list.empty() ? "" : ", ") + std::to_string(n) + " " + t;
+    std::printf("  gguf         version %u, %zu metadata keys, %zu tensors (%s)\n", file->version(), file->keys().size(),
+                file->tensors().size(), list.c_str());
+    std::printf("  chat         %s\n", file->has("tokenizer.chat_template") ? "tokenizer.chat_template present" : "no template");
   }
-  if (file_exists(dir + "/adapter_config.json")) std::printf("  adapter      adapter_config.json present\n");
+  if (gguf || file_exists(dir + "/tokenizer.model") || file_exists(dir + "/tokenizer.json")) {
+    const auto tok = model::load_tokenizer_for(dir);
+    std::printf("  tokenizer    %d tokens\n", tok.vocab_size());
+  }
+  if (!gguf && file_exists(dir + "/adapter_config.json")) std::printf("  adapter      adapter_config.json present\n");
+}
+
+// Logits [L, V] as a NumPy .npy file (float32, C order): 10 k-row logits are too large for JSON.
+void write_npy(const std::string& path, const torch::Tensor& lg) {
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(lg.size(0)) + ", " +
+                       std::to_string(lg.size(1)) + "), }";
+  const size_t total = 10 + header.size() + 1;
+  header += std::string((64 - total % 64) % 64, ' ') + "\n";
+  std::string out = std::string("\x93NUMPY\x01\x00", 8);
+  out += static_cast<char>(header.size() & 0xff);
+  out += static_cast<char>(header.size() >> 8);
+  out += header;
+  out.append(static_cast<const char*>(lg.data_ptr()), static_cast<size_t>(lg.numel()) * 4);
+  write_file_atomic(path, out);
 }
 
 }  // namespace
@@ -98,7 +122,7 @@ void cmd_info(const std::string& dir) {
 void configure_runtime() { model::configure_runtime(); }
 
 void register_tokenizer(CLI::App& app) {
-  auto* t = app.add_subcommand("tokenizer", "Train, inspect and apply SentencePiece tokenizers");
+  auto* t = app.add_subcommand("tokenizer", "Train SentencePiece tokenizers; apply them and byte-level BPE ones");
   t->require_subcommand(1);
 
   auto* train = t->add_subcommand("train", "Train a tokenizer (protocol tags and chat markers as single tokens)");
@@ -121,22 +145,41 @@ void register_tokenizer(CLI::App& app) {
     std::printf("wrote %s (%d pieces)\n", out.c_str(), tok.vocab_size());
   });
 
-  static std::string model_path, text_in, ids_in;
-  static bool pieces = false;
+  // --model: a tokenizer.model, a tokenizer.json, a .gguf, or a directory holding tokenizer.model or tokenizer.json.
+  static std::string model_path, text_in, file_in, ids_in;
+  static bool pieces = false, as_json = false, add_special = false;
+  const char* model_help = "tokenizer.model, tokenizer.json, .gguf, or a directory holding one";
   auto* enc = t->add_subcommand("encode", "Print the token ids (or pieces) of a text");
-  enc->add_option("--model", model_path, "tokenizer.model file or a model directory")->required();
-  enc->add_option("--text", text_in, "Text to encode")->required();
+  enc->add_option("--model", model_path, model_help)->required();
+  auto* text_opt = enc->add_option("--text", text_in, "Text to encode");
+  auto* file_opt = enc->add_option("--file", file_in, "Encode this file's whole content instead of --text");
+  text_opt->excludes(file_opt);
   enc->add_flag("--pieces", pieces, "Print pieces instead of ids");
-  enc->callback([] {
-    const auto tok = model::Tokenizer::load(is_directory(model_path) ? model_path + "/tokenizer.model" : model_path);
-    if (pieces) std::cout << text::join(tok.encode_pieces(text_in), " ") << "\n";
-    else std::cout << join_ids(tok.encode(text_in)) << "\n";
+  enc->add_flag("--json", as_json, "Print the ids (or pieces) as one JSON array");
+  enc->add_flag("--add-special", add_special, "Add the bos/eos tokens the tokenizer's configuration adds");
+  enc->callback([text_opt, file_opt] {
+    if (text_opt->count() + file_opt->count() != 1)
+      fail(Location{"russ tokenizer encode"}, "give the text to encode", "pass --text TEXT or --file PATH");
+    const auto tok = model::Tokenizer::load(model_path);
+    const std::string input = file_opt->count() ? read_file(file_in) : text_in;
+    const std::vector<int> ids = tok.encode(input, add_special);
+    if (pieces) {
+      std::vector<std::string> names = tok.encode_pieces(input);
+      if (add_special) {
+        names.clear();
+        for (int id : ids) names.push_back(tok.id_to_piece(id));
+      }
+      if (as_json) std::cout << nlohmann::json(names).dump() << "\n";
+      else std::cout << text::join(names, " ") << "\n";
+    } else {
+      std::cout << (as_json ? nlohmann::json(ids).dump() : join_ids(ids)) << "\n";
+    }
   });
   auto* dec = t->add_subcommand("decode", "Print the text of comma-separated token ids");
-  dec->add_option("--model", model_path, "tokenizer.model file or a model directory")->required();
+  dec->add_option("--model", model_path, model_help)->required();
   dec->add_option("--ids", ids_in, "Token ids, e.g. 5,17,3")->required();
   dec->callback([] {
-    const auto tok = model::Tokenizer::load(is_directory(model_path) ? model_path + "/tokenizer.model" : model_path);
+    const auto tok = model::Tokenizer::load(model_path);
     std::cout << tok.decode(parse_ids(ids_in)) << "\n";
   });
 }
@@ -147,7 +190,7 @@ void register_model(CLI::App& app) {
 
   static std::string dir;
   auto* info = m->add_subcommand("info", "Print a model directory's architecture and size");
-  info->add_option("dir", dir, "Model directory (config.json + model.safetensors)")->required();
+  info->add_option("dir", dir, "Model directory (config.json + model.safetensors) or a .gguf file")->required();
   info->callback([] { cmd_info(dir); });
 
   static std::string config_path, tokenizer_path, out_dir;
@@ -172,10 +215,10 @@ void register_model(CLI::App& app) {
   });
 
   static std::string ids, out_file;
-  auto* logits = m->add_subcommand("logits", "Write fp32 logits of a token sequence as {\"logits\": [[...], ...]}");
-  logits->add_option("--model", dir, "Model directory")->required();
+  auto* logits = m->add_subcommand("logits", "Write fp32 logits of a token sequence as {\"logits\": [[...], ...]} (or .npy)");
+  logits->add_option("--model", dir, "Model directory or .gguf file")->required();
   logits->add_option("--ids", ids, "Token ids, e.g. 5,17,3")->required();
-  logits->add_option("--out", out_file, "Output JSON file")->required();
+  logits->add_option("--out", out_file, "Output file: JSON, or a NumPy array [L, V] when it ends in .npy")->required();
   logits->callback([] {
     model::CausalLM net = model::load_pretrained(dir);
     const auto v = parse_ids(ids);
@@ -186,6 +229,9 @@ void register_model(CLI::App& app) {
         fail(Location{"--ids"}, "token id " + std::to_string(id) + " is outside the vocabulary of " +
                                     std::to_string(net->config().vocab_size));
     const torch::Tensor lg = net->forward(t)[0].to(torch::kFloat32).contiguous();
+    if (!torch::isfinite(lg).all().item<bool>())
+      fail(Location{dir}, "the model produced NaN or infinite logits", "check rope_theta, rms_norm_eps and the weights");
+    if (text::ends_with(out_file, ".npy")) return write_npy(out_file, lg);
     nlohmann::json rows = nlohmann::json::array();
     for (int64_t i = 0; i < lg.size(0); ++i) {
       const float* p = lg[i].data_ptr<float>();
@@ -194,11 +240,30 @@ void register_model(CLI::App& app) {
     write_file_atomic(out_file, nlohmann::json{{"logits", rows}}.dump() + "\n");
   });
 
+  static std::string gguf_out, gguf_type = "f16", gguf_tokenizer, gguf_adapter;
+  auto* eg = m->add_subcommand("export-gguf", "Write a model (LoRA adapters merged) as a GGUF file llama.cpp loads");
+  eg->add_option("--model", dir, "Model directory or .gguf file")->required();
+  eg->add_option("--adapter", gguf_adapter, "PEFT LoRA adapter directory to merge in");
+  eg->add_option("--out", gguf_out, "Output .gguf file")->required();
+  eg->add_option("--type", gguf_type, "Matrix type: f16 (default), q8_0 or f32; norms stay F32");
+  eg->add_option("--tokenizer-from", gguf_tokenizer,
+                 "GGUF whose tokenizer.ggml.* metadata to copy (default: --model when it is a .gguf)");
+  eg->callback([] {
+    model::CausalLM net = model::load_pretrained(dir);
+    if (!gguf_adapter.empty()) model::load_peft_adapter(net, gguf_adapter);
+    model::GgufExportOptions o;
+    o.type = gguf_type;
+    o.tokenizer_gguf = !gguf_tokenizer.empty() ? gguf_tokenizer : model::is_gguf_path(dir) ? dir : "";
+    o.name = "russ export of " + dir;
+    model::export_gguf(net, gguf_out, o);
+    std::printf("wrote %s (%s)\n", gguf_out.c_str(), gguf_type.c_str());
+  });
+
   static std::string prompt, adapter, tools_path;
   static model::GenerationOptions gopt;
   static bool constrained = false, as_json = false, raw = false;
   auto* gen = m->add_subcommand("generate", "Generate a response to a prompt");
-  gen->add_option("--model", dir, "Model directory (with tokenizer.model)")->required();
+  gen->add_option("--model", dir, "Model directory (with its tokenizer) or .gguf file")->required();
   gen->add_option("--prompt", prompt, "Prompt text (wrapped in the ChatML user/assistant turns unless --raw)")
       ->required();
   gen->add_flag("--raw", raw, "Use the prompt text as is");
@@ -215,7 +280,7 @@ void register_model(CLI::App& app) {
   gen->callback([] {
     model::CausalLM net = model::load_pretrained(dir);
     if (!adapter.empty()) model::load_peft_adapter(net, adapter);
-    const auto tok = load_model_tokenizer(dir);
+    const auto tok = model::load_tokenizer_for(dir);
     nlohmann::json tools;
     if (constrained) {
       const std::string p = tools_path.empty() ? handbook_dir() + "/tools.json" : tools_path;

@@ -24,7 +24,7 @@ static void score(const std::string& ref_path, const std::string& pred_path) {
   const std::string pred = pred_path == "-" ? std::string(std::istreambuf_iterator<char>(std::cin), {}) : read_file(pred_path);
   const DenseArgumentReward reward(cat);
   nlohmann::json out = reward.score_text(ref, pred).to_json();
-  std::cout << out.dump() << "\n";
+  std::cout << out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
 }
 
 void register_reward(CLI::App& app) {

@@ -20,7 +20,9 @@ void register_serve(CLI::App& app) {
   s->add_option("--max-body-bytes", opt.max_body_bytes, "Largest request body accepted (larger: 413)");
   s->add_option("--max-tokens", opt.max_tokens_limit, "Largest max_tokens a request may ask for");
   s->add_option("--max-messages", opt.max_messages, "Most messages per request");
-  s->add_option("--threads", opt.threads, "HTTP worker threads (model calls are serialised)");
+  s->add_option("--threads", opt.threads, "HTTP connection workers (model calls are serialised)");
+  s->add_option("--request-timeout", opt.request_timeout_s,
+                "Seconds a request's headers and body may take to arrive; slower clients are disconnected");
   s->add_flag("--keep-client-system", opt.keep_client_system, "Use the client's system message instead of the bundle's");
   s->add_option("--model-id", model_id, "Model name in /v1/models (default russ-<stage>)");
   s->callback([] {

@@ -58,7 +58,7 @@ void ConfigReader::one_of(const std::string& key, std::string& out, const std::v
       out = v;
       return;
     }
-  error(key, "'" + key + "' is '" + v + "', expected one of: " + text::join(allowed, ", ") +
+  error(key, "'" + key + "' is '" + text::clip(v) + "', expected one of: " + text::join(allowed, ", ") +
                  text::did_you_mean(v, allowed));
 }
 
@@ -66,7 +66,7 @@ void ConfigReader::finish() const {
   std::vector<std::string> known(seen_.begin(), seen_.end());
   for (auto it = obj_->begin(); it != obj_->end(); ++it) {
     if (!seen_.count(it.key())) {
-      error(it.key(), "unknown key '" + it.key() + "'" + text::did_you_mean(it.key(), known),
+      error(it.key(), "unknown key '" + text::clip(it.key()) + "'" + text::did_you_mean(it.key(), known),
             "allowed keys here: " + text::join(known, ", "));
     }
   }
@@ -80,36 +80,46 @@ void ConfigReader::convert(const std::string& key, const nlohmann::json& v, bool
 }
 
 void ConfigReader::convert(const std::string& key, const nlohmann::json& v, int64_t& out) const {
-  if (v.is_number_integer() || v.is_number_unsigned()) {
+  if (v.is_number_unsigned()) {  // nlohmann keeps 2^63 .. 2^64-1 unsigned: get<int64_t>() would wrap
+    if (v.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int64_t>::max()))
+      error(key, short_key(key) + " is " + v.dump() + ", out of range for a 64-bit integer");
+    out = v.get<int64_t>();
+    return;
+  }
+  if (v.is_number_integer()) {
     out = v.get<int64_t>();
     return;
   }
   if (v.is_number_float()) {
     const double d = v.get<double>();
-    if (std::isfinite(d) && d == std::floor(d) && std::fabs(d) < 9e15) {
+    if (std::isfinite(d) && d == std::floor(d)) {
+      if (std::fabs(d) >= 9e15) error(key, short_key(key) + " is " + v.dump() + ", out of range for an integer");
       out = static_cast<int64_t>(d);
       return;
     }
   }
-  error(key, short_key(key) + " must be an integer, found " + json_type_name(v) + " " + v.dump());
+  error(key, short_key(key) + " must be an integer, found " + json_type_name(v) + " " + text::clip(v.dump()));
 }
 
 void ConfigReader::convert(const std::string& key, const nlohmann::json& v, int& out) const {
   int64_t x = 0;
   convert(key, v, x);
   if (x < std::numeric_limits<int>::min() || x > std::numeric_limits<int>::max())
-    error(key, short_key(key) + " is out of range for an integer");
+    error(key, short_key(key) + " is " + std::to_string(x) + ", out of range for a 32-bit integer");
   out = static_cast<int>(x);
 }
 
 void ConfigReader::convert(const std::string& key, const nlohmann::json& v, double& out) const {
-  if (!v.is_number()) error(key, short_key(key) + " must be a number, found " + json_type_name(v) + " " + v.dump());
+  if (!v.is_number()) error(key, short_key(key) + " must be a number, found " + json_type_name(v) + " " + text::clip(v.dump()));
   out = v.get<double>();
+  if (!std::isfinite(out)) error(key, short_key(key) + " must be a finite number");
 }
 
 void ConfigReader::convert(const std::string& key, const nlohmann::json& v, float& out) const {
   double d = 0;
   convert(key, v, d);
+  if (std::fabs(d) > std::numeric_limits<float>::max())
+    error(key, short_key(key) + " is " + v.dump() + ", out of range for a 32-bit float");
   out = static_cast<float>(d);
 }
 

@@ -2,15 +2,14 @@
 #include "common/files.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <random>
-#include <sstream>
 
 #include "common/error.h"
 #include "common/text.h"
@@ -20,14 +19,33 @@ namespace fs = std::filesystem;
 namespace russ {
 
 std::string read_file(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) fail(Location{path}, "is a directory, expected a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(Location{path}, std::string("cannot open for reading: ") + std::strerror(errno),
-                "check that the path exists and is readable");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  // O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer forever; a regular file ignores it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) fail(Location{path}, std::string("cannot open for reading: ") + std::strerror(errno),
+                   "check that the path exists and is readable");
+  struct stat st {};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+    const bool dir = S_ISDIR(st.st_mode);
+    ::close(fd);
+    if (dir) fail(Location{path}, "is a directory, expected a file");
+    fail(Location{path}, "is not a regular file (a FIFO, socket or device)", "give the path of an ordinary file");
+  }
+  std::string data;
+  data.reserve(static_cast<size_t>(st.st_size));
+  char buf[1 << 16];
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof buf);
+    if (n < 0 && (errno == EINTR || errno == EAGAIN)) continue;
+    if (n < 0) {
+      const std::string err = std::strerror(errno);
+      ::close(fd);
+      fail(Location{path}, "read failed: " + err);
+    }
+    if (n == 0) break;
+    data.append(buf, static_cast<size_t>(n));
+  }
+  ::close(fd);
+  return data;
 }
 
 void write_file_atomic(const std::string& path, const std::string& data) {

@@ -7,6 +7,8 @@
 
 namespace russ {
 
+// The whole of a regular file. Anything else (a directory, FIFO, socket or device) is refused at once: the
+// file is opened non-blocking and checked with fstat before a byte is read.
 std::string read_file(const std::string& path);
 // Writes `data` to `path` atomically; creates parent directories.
 void write_file_atomic(const std::string& path, const std::string& data);

@@ -24,9 +24,17 @@ struct Document {
 std::string pointer_join(const std::string& pointer, const std::string& token);
 std::string pointer_join(const std::string& pointer, size_t index);
 
-// Parses JSON text; syntax errors become russ::Error with file:line:column.
+// What a YAML document may expand to through aliases: at most kYamlValueBudget + kYamlValuesPerByte × (its size
+// in bytes) values in all (a file without aliases has fewer values than bytes).
+inline constexpr size_t kYamlValueBudget = 10000;
+inline constexpr size_t kYamlValuesPerByte = 4;
+
+// Parses JSON text. Every problem becomes russ::Error with file:line:column: syntax, ill-formed UTF-8, nesting
+// deeper than kMaxJsonDepth, a number out of range or longer than kMaxJsonNumberLength, a duplicate key.
 Document parse_json_document(const std::string& text, const std::string& file);
-// Parses YAML text (scalars typed as YAML 1.2 core schema: null, bool, int, float, else string).
+// Parses YAML text (scalars typed as YAML 1.2 core schema: null, bool, int, float, else string). Refused with
+// file:line: ill-formed UTF-8, nesting deeper than kMaxJsonDepth (a self-referencing alias included), more values
+// than the alias budget above, numbers beyond 64-bit integers or doubles, duplicate keys.
 Document parse_yaml_document(const std::string& text, const std::string& file);
 // Reads and parses a file, choosing the parser by extension (.json, .yaml, .yml).
 Document load_document(const std::string& path);

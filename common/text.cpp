@@ -66,26 +66,32 @@ std::string squash_spaces(const std::string& s) {
 }
 
 int edit_distance(const std::string& a, const std::string& b) {
-  // optimal string alignment distance: insertions, deletions, substitutions and adjacent transpositions
-  const size_t n = a.size(), m = b.size();
-  std::vector<std::vector<int>> d(n + 1, std::vector<int>(m + 1));
-  for (size_t i = 0; i <= n; ++i) d[i][0] = static_cast<int>(i);
-  for (size_t j = 0; j <= m; ++j) d[0][j] = static_cast<int>(j);
-  for (size_t i = 1; i <= n; ++i) {
+  // optimal string alignment distance: insertions, deletions, substitutions and adjacent transpositions;
+  // three rolling rows (i-2, i-1, i) instead of the whole table
+  const size_t m = b.size();
+  std::vector<int> prev2(m + 1), prev(m + 1), cur(m + 1);
+  for (size_t j = 0; j <= m; ++j) prev[j] = static_cast<int>(j);
+  for (size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = static_cast<int>(i);
     for (size_t j = 1; j <= m; ++j) {
       const int cost = a[i - 1] == b[j - 1] ? 0 : 1;
-      d[i][j] = std::min({d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost});
-      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) d[i][j] = std::min(d[i][j], d[i - 2][j - 2] + 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + cost});
+      if (i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1]) cur[j] = std::min(cur[j], prev2[j - 2] + 1);
     }
+    std::swap(prev2, prev);
+    std::swap(prev, cur);
   }
-  return d[n][m];
+  return prev[m];
 }
 
 std::string closest(const std::string& word, const std::vector<std::string>& candidates) {
+  if (word.size() > kMaxSuggestLength) return "";
   std::string best;
   int best_d = 1 << 30;
+  const std::string w = lower(word);
   for (const auto& c : candidates) {
-    const std::string w = lower(word), lc = lower(c);
+    if (c.size() > kMaxSuggestLength) continue;
+    const std::string lc = lower(c);
     int d = edit_distance(w, lc);
     // also compare with the candidate's prefix of the same length, so "kidney_rght" finds "kidney_right_flank"
     if (w.size() >= 4 && lc.size() > w.size()) d = std::min(d, edit_distance(w, lc.substr(0, w.size())) + 1);
@@ -96,6 +102,66 @@ std::string closest(const std::string& word, const std::vector<std::string>& can
   }
   const int limit = std::max<int>(2, static_cast<int>(word.size()) / 3);
   return best_d <= limit ? best : "";
+}
+
+namespace {
+
+// Length of the well-formed UTF-8 sequence at s[i], or 0 when the bytes there are ill-formed.
+size_t utf8_sequence_length(const std::string& s, size_t i) {
+  const auto b = [&](size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned char c = b(i);
+  if (c < 0x80) return 1;
+  size_t n = 0;
+  unsigned char lo = 0x80, hi = 0xBF;  // allowed range of the second byte
+  if (c >= 0xC2 && c <= 0xDF) n = 2;
+  else if (c == 0xE0) { n = 3; lo = 0xA0; }
+  else if (c >= 0xE1 && c <= 0xEC) n = 3;
+  else if (c == 0xED) { n = 3; hi = 0x9F; }  // no UTF-16 surrogates
+  else if (c >= 0xEE && c <= 0xEF) n = 3;
+  else if (c == 0xF0) { n = 4; lo = 0x90; }
+  else if (c >= 0xF1 && c <= 0xF3) n = 4;
+  else if (c == 0xF4) { n = 4; hi = 0x8F; }  // nothing above U+10FFFF
+  else return 0;
+  if (i + n > s.size()) return 0;
+  if (b(i + 1) < lo || b(i + 1) > hi) return 0;
+  for (size_t k = 2; k < n; ++k)
+    if (b(i + k) < 0x80 || b(i + k) > 0xBF) return 0;
+  return n;
+}
+
+}  // namespace
+
+size_t utf8_invalid_at(const std::string& s) {
+  for (size_t i = 0; i < s.size();) {
+    const size_t n = utf8_sequence_length(s, i);
+    if (n == 0) return i;
+    i += n;
+  }
+  return std::string::npos;
+}
+
+std::string utf8_sanitize(const std::string& s) {
+  if (utf8_invalid_at(s) == std::string::npos) return s;
+  std::string out;
+  out.reserve(s.size() + 8);
+  for (size_t i = 0; i < s.size();) {
+    const size_t n = utf8_sequence_length(s, i);
+    if (n == 0) {
+      out += "\xEF\xBF\xBD";
+      ++i;
+    } else {
+      out.append(s, i, n);
+      i += n;
+    }
+  }
+  return out;
+}
+
+std::string clip(const std::string& s, size_t max_bytes) {
+  if (s.size() <= max_bytes) return s;
+  size_t cut = max_bytes;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // not inside a sequence
+  return s.substr(0, cut) + "\u2026";
 }
 
 std::string did_you_mean(const std::string& word, const std::vector<std::string>& candidates) {

@@ -115,8 +115,9 @@ Guideline augment_values(const Guideline& g, const ToolCatalog& catalog, uint64_
       const int dec = decimals_of(v);
       const std::string text = format_value(v, dec);
       if (number_positions(st.text, text).size() != 1) continue;
+      const std::string& name = key;  // a lambda cannot capture a structured binding in C++17 (clang refuses)
       const bool shared = std::count_if(nums.begin(), nums.end(), [&](const auto& o) {
-                            return o.first != key && format_value(o.second, decimals_of(o.second)) == text;
+                            return o.first != name && format_value(o.second, decimals_of(o.second)) == text;
                           }) > 0;
       if (shared) continue;
       const double lo = lower_bound(key, spec), hi = upper_bound(key, st.call, spec);

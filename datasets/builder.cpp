@@ -43,11 +43,6 @@ static void read_config(ConfigReader& r, AugmentConfig& c) {
   if (c.spread <= 0 || c.spread >= 1) r.error("spread", "spread must be in (0, 1)");
 }
 
-static void read_config(ConfigReader& r, ChatTemplateConfig& c) {
-  r.one_of("form", c.form, {"compact", "full"});
-  r.optional("max_history_turns", c.max_history_turns);
-}
-
 void read_config(ConfigReader& r, DatasetConfig& c) {
   r.accept("_comment");
   r.one_of("split", c.split, {"train", "heldout", "all"});
@@ -71,7 +66,11 @@ void read_config(ConfigReader& r, DatasetConfig& c) {
   if (sseed < 0) r.error("synthetic_seed", "synthetic_seed must be >= 0");
   r.section("chat_template", c.chat_template);
   r.section("teacher", c.teacher);
-  if (c.seeds_per_guideline < 1) r.error("seeds_per_guideline", "seeds_per_guideline must be >= 1");
+  // upper bounds: the builder sizes its per-guideline tables by these before running anything
+  if (c.seeds_per_guideline < 1 || c.seeds_per_guideline > 100000)
+    r.error("seeds_per_guideline", "seeds_per_guideline must be in [1, 100000]");
+  if (c.coverage_top_up_seeds > 100000) r.error("coverage_top_up_seeds", "coverage_top_up_seeds must be at most 100000");
+  if (c.synthetic_episodes > 1000000) r.error("synthetic_episodes", "synthetic_episodes must be at most 1000000");
   if (first < 0) r.error("first_seed", "first_seed must be >= 0");
   if (c.coverage_top_up_seeds < 0) r.error("coverage_top_up_seeds", "coverage_top_up_seeds must be >= 0");
   if (c.val_fraction < 0 || c.val_fraction >= 1) r.error("val_fraction", "val_fraction must be in [0, 1)");
@@ -94,7 +93,7 @@ json to_json(const DatasetConfig& c) {
           {"augment", {{"fraction", c.augment.fraction}, {"spread", c.augment.spread}, {"names", c.augment.names}, {"structure", c.augment.structure}}},
           {"synthetic_episodes", c.synthetic_episodes},
           {"synthetic_seed", c.synthetic_seed},
-          {"chat_template", {{"form", c.chat_template.form}, {"max_history_turns", c.chat_template.max_history_turns}}},
+          {"chat_template", to_json(c.chat_template)},
           {"teacher", teacher}};
 }
 

@@ -33,9 +33,7 @@ ModelPolicy::ModelPolicy(const std::string& model_dir, const nlohmann::json& too
       tmpl_(opt_.chat_template, tools_openai),
       tools_(tools_openai),
       totals_(std::make_shared<Totals>()) {
-  if (!file_exists(model_dir + "/tokenizer.model"))
-    fail(Location{model_dir}, "no tokenizer.model in the model directory", "evaluate a directory written by russ train");
-  tok_ = std::make_shared<const model::Tokenizer>(model::Tokenizer::load(model_dir + "/tokenizer.model"));
+  tok_ = std::make_shared<const model::Tokenizer>(model::load_tokenizer_for(model_dir));  // dir or .gguf
   model_ = model::load_pretrained(model_dir);
   if (!opt_.adapter_dir.empty()) model::load_peft_adapter(model_, opt_.adapter_dir);
   model_->eval();

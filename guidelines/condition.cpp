@@ -208,7 +208,7 @@ std::vector<std::string> Condition::check(const ToolCatalog& catalog) const {
   for (const auto& c : comparisons()) {
     auto it = vars.find(c.var);
     if (it == vars.end()) {
-      problems.push_back("unknown observation '" + c.var + "'" + text::did_you_mean(c.var, names) +
+      problems.push_back("unknown observation '" + text::clip(c.var) + "'" + text::did_you_mean(c.var, names) +
                          "; tools report: " + text::join(names, ", "));
       continue;
     }
@@ -225,7 +225,7 @@ std::vector<std::string> Condition::check(const ToolCatalog& catalog) const {
         for (const auto& e : v.values) ok = ok || e == c.value.get<std::string>();
       }
       if (!ok)
-        problems.push_back("'" + shown + "' is not a value of '" + c.var + "' (" + text::join(v.values, ", ") + ")" +
+        problems.push_back("'" + text::clip(shown) + "' is not a value of '" + c.var + "' (" + text::join(v.values, ", ") + ")" +
                            (c.value.is_string() ? text::did_you_mean(shown, v.values) : ""));
     }
   }

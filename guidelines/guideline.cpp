@@ -83,7 +83,7 @@ class Fields {
   void finish(const std::vector<std::string>& allowed) {
     for (auto it = obj_.begin(); it != obj_.end(); ++it) {
       if (!seen_.count(it.key()))
-        error(it.key(), "unknown key '" + it.key() + "'" + text::did_you_mean(it.key(), allowed) +
+        error(it.key(), "unknown key '" + text::clip(it.key()) + "'" + text::did_you_mean(it.key(), allowed) +
                             "; allowed: " + text::join(allowed, ", "));
     }
   }
@@ -165,7 +165,7 @@ std::optional<Guideline> parse_guideline(const Document& doc, const ToolCatalog&
   const auto organs = enum_strings(planner ? planner->parameter("organ") : nullptr);
   const auto sides = enum_strings(planner ? planner->parameter("side") : nullptr);
   if (!g.organ.empty() && !organs.empty() && std::find(organs.begin(), organs.end(), g.organ) == organs.end())
-    top.error("organ", "organ '" + g.organ + "' is not in the catalog" + text::did_you_mean(g.organ, organs) + "; known: " + text::join(organs, ", "));
+    top.error("organ", "organ '" + text::clip(g.organ) + "' is not in the catalog" + text::did_you_mean(g.organ, organs) + "; known: " + text::join(organs, ", "));
   if (!g.side.empty() && !sides.empty() && std::find(sides.begin(), sides.end(), g.side) == sides.end())
     top.error("side", "side '" + g.side + "' is not one of " + text::join(sides, ", "));
   const auto positions = [&] {
@@ -229,7 +229,7 @@ std::optional<Guideline> parse_guideline(const Document& doc, const ToolCatalog&
           const ToolSpec* tool = st.call.name.empty() ? nullptr : catalog.find(st.call.name);
           st.terminal = tool && tool->terminal;
           if (!st.call.name.empty() && !tool)
-            cf.error("tool", "unknown tool '" + st.call.name + "'" + text::did_you_mean(st.call.name, catalog.names()) +
+            cf.error("tool", "unknown tool '" + text::clip(st.call.name) + "'" + text::did_you_mean(st.call.name, catalog.names()) +
                                  "; the catalog has: " + text::join(catalog.names(), ", "));
           if (tool && args && args->is_object()) {
             const std::string ap = pointer_join(f.at("call"), "arguments");

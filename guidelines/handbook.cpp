@@ -104,6 +104,10 @@ ValidationReport validate_handbook(const std::string& dir) {
 ValidationReport validate_guideline_files(const std::vector<std::string>& paths, const std::string& handbook_dir) {
   ValidationReport rep;
   rep.files = paths.size();
+  if (paths.empty()) {
+    rep.errors.push_back({Location{}, "no guideline files to validate"});
+    return rep;
+  }
   const ToolCatalog catalog = ToolCatalog::load(handbook_dir + "/tools.json");
   auto gs = parse_files(paths, catalog, rep.errors);
   // Training reference for the overlap check: the handbook's train split plus any training files given.

@@ -36,7 +36,7 @@ struct ValidationReport {
 // Validates a whole handbook directory (catalog, every guideline, unique ids, held-out vs train overlap).
 ValidationReport validate_handbook(const std::string& dir);
 // Validates the given guideline files against a handbook's catalog; held-out files are also checked for
-// overlap with the handbook's training guidelines (and with training files among `paths`).
+// overlap with the handbook's training guidelines (and with training files among `paths`). No paths is an error.
 ValidationReport validate_guideline_files(const std::vector<std::string>& paths, const std::string& handbook_dir);
 
 }  // namespace russ

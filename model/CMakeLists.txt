@@ -3,6 +3,9 @@
 find_package(Torch REQUIRED PATHS /usr/lib/x86_64-linux-gnu/cmake/Torch)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SENTENCEPIECE REQUIRED IMPORTED_TARGET sentencepiece)
+# Byte-level BPE: PCRE2 for the pre-tokenizer regexes (\p{L}, \p{N}, lookahead), ICU for NFC and character classes.
+pkg_check_modules(PCRE2 REQUIRED IMPORTED_TARGET libpcre2-8)
+pkg_check_modules(ICU REQUIRED IMPORTED_TARGET icu-uc)
 # Torch's imported targets are directory-scoped; make them visible to the modules, tests and app that link us.
 get_property(russ_torch_targets DIRECTORY PROPERTY IMPORTED_TARGETS)
 foreach(t ${russ_torch_targets})
@@ -18,7 +21,11 @@ set_target_properties(russ_spm PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BIN
 add_library(russ_model
   model_config.cpp
   tokenizer.cpp
+  bpe_tokenizer.cpp
+  bpe_tokenizer_load.cpp
   safetensors.cpp
+  gguf.cpp
+  gguf_model.cpp
   tool_constraint.cpp
   transformer.cpp
   checkpoint.cpp
@@ -29,3 +36,6 @@ target_include_directories(russ_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(russ_model PUBLIC russ_common ${TORCH_LIBRARIES} PRIVATE ${CMAKE_DL_LIBS})
 target_compile_definitions(russ_model PRIVATE RUSS_SPM_MODULE_PATH="$<TARGET_FILE:russ_spm>")
 add_dependencies(russ_model russ_spm)
+target_link_libraries(russ_model PRIVATE PkgConfig::PCRE2 PkgConfig::ICU)
+# Dequantisation must round exactly as ggml's reference and gguf-py's numpy code: no fused multiply-adds.
+set_source_files_properties(gguf.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")

@@ -1,16 +1,20 @@
 // safetensors <-> torch, Hugging Face model directories and PEFT adapters.
 #include "model/checkpoint.h"
 
+#include "model/gguf_model.h"
+
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <set>
 
 #include "common/error.h"
 #include "common/files.h"
 #include "common/source_map.h"
+#include "model/bpe_tokenizer.h"
 #include "model/safetensors.h"
 
 namespace russ::model {
@@ -173,6 +177,7 @@ void assign_hf_tensors(CausalLM& model, const std::map<std::string, torch::Tenso
 }
 
 CausalLM load_pretrained(const std::string& dir, const LoadOptions& opt) {
+  if (is_gguf_path(dir)) return load_gguf_model(dir, opt);
   const ModelConfig cfg = load_model_config(join_path(dir, "config.json"));
   const auto dtype = dtype_from_name(opt.dtype.empty() ? cfg.torch_dtype : opt.dtype);
   CausalLM model(cfg, torch::TensorOptions().dtype(dtype));
@@ -181,6 +186,30 @@ CausalLM load_pretrained(const std::string& dir, const LoadOptions& opt) {
   model->eval();
   return model;
 }
+
+Tokenizer load_tokenizer_for(const std::string& model_path) {
+  if (!is_gguf_path(model_path) && !file_exists(join_path(model_path, "tokenizer.model")) &&
+      !file_exists(join_path(model_path, "tokenizer.json")))
+    fail(Location{model_path}, "the model directory has neither tokenizer.json nor tokenizer.model",
+         "a model directory ships its tokenizer; `russ tokenizer train` makes a SentencePiece one");
+  return Tokenizer::load(model_path);  // a .gguf's own, else the directory's tokenizer.model, then tokenizer.json
+}
+
+// A byte-level BPE tokenizer as transformers' PreTrainedTokenizerFast reads it: tokenizer.json, the special
+// tokens in tokenizer_config.json and special_tokens_map.json. A tokenizer.model left from an earlier save is
+// removed (Tokenizer::load prefers it in a directory).
+namespace {
+void write_bpe_tokenizer_files(const BpeTokenizer& b, const std::string& dir, int64_t max_length) {
+  write_file_atomic(join_path(dir, "tokenizer.json"), b.to_tokenizer_json());
+  nlohmann::json tc = nlohmann::json::parse(b.tokenizer_config_json());
+  tc["model_max_length"] = max_length;
+  write_file_atomic(join_path(dir, "tokenizer_config.json"), tc.dump(2) + "\n");
+  const nlohmann::json stm = {{"bos_token", tc["bos_token"]}, {"eos_token", tc["eos_token"]},
+                              {"unk_token", tc["unk_token"]}, {"pad_token", tc["pad_token"]}};
+  write_file_atomic(join_path(dir, "special_tokens_map.json"), stm.dump(2) + "\n");
+  std::remove(join_path(dir, "tokenizer.model").c_str());
+}
+}  // namespace
 
 void save_pretrained(CausalLM& model, const std::string& dir, const SaveOptions& opt) {
   make_dirs(dir);
@@ -207,7 +236,9 @@ void save_pretrained(CausalLM& model, const std::string& dir, const SaveOptions&
   if (cfg.pad_token_id >= 0) gen["pad_token_id"] = cfg.pad_token_id;
   write_file_atomic(join_path(dir, "generation_config.json"), gen.dump(2) + "\n");
   save_safetensors(join_path(dir, "model.safetensors"), model->hf_state(), {{"format", "pt"}}, dtype);
-  if (opt.tokenizer) {
+  if (opt.tokenizer && opt.tokenizer->is_bpe()) {
+    write_bpe_tokenizer_files(*opt.tokenizer->bpe(), dir, cfg.max_position_embeddings);
+  } else if (opt.tokenizer) {
     const Tokenizer& t = *opt.tokenizer;
     opt.tokenizer->save(join_path(dir, "tokenizer.model"));
     nlohmann::json added = nlohmann::json::object();

@@ -32,16 +32,21 @@ struct LoadOptions {
   std::string device = "cpu";
   std::string dtype;  // "" = config.json's torch_dtype
 };
-// A model directory as transformers writes it (Qwen3ForCausalLM / LlamaForCausalLM). Base weights are loaded
-// without autograd history and with requires_grad=false only once LoRA is added.
+// A model directory as transformers writes it (Qwen3ForCausalLM / Qwen2ForCausalLM / LlamaForCausalLM), or a .gguf
+// file (gguf_model.h: dequantised to float32). Base weights are loaded without autograd history and with
+// requires_grad=false only once LoRA is added.
 CausalLM load_pretrained(const std::string& dir, const LoadOptions& opt = {});
 // Copies named HF tensors into the model: names and shapes must match exactly (tied lm_head.weight and
 // rotary inv_freq buffers are skipped); `where` names the source in errors.
 void assign_hf_tensors(CausalLM& model, const std::map<std::string, torch::Tensor>& tensors, const std::string& where);
 
+// The tokenizer that belongs to a model path: a .gguf file's own (tokenizer.ggml.*), or a directory's
+// tokenizer.model (SentencePiece; Llama-2-style directories ship both) or tokenizer.json (byte-level BPE).
+Tokenizer load_tokenizer_for(const std::string& model_path);
+
 struct SaveOptions {
   std::string dtype;  // "" = the model's dtype
-  const Tokenizer* tokenizer = nullptr;  // writes tokenizer.model + tokenizer_config.json when given
+  const Tokenizer* tokenizer = nullptr;  // writes tokenizer.model (BPE: tokenizer.json) + tokenizer_config.json when given
 };
 // Writes config.json, generation_config.json, model.safetensors (and tokenizer files). The base weights are written
 // as they are: merge LoRA first to ship a merged model.

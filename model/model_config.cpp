@@ -25,9 +25,9 @@ ModelConfig parse_model_config(const nlohmann::json& j, const std::string& where
   ModelConfig c;
   c.original = j;
   c.model_type = get_or<std::string>(j, "model_type", "", where);
-  if (c.model_type != "qwen3" && c.model_type != "llama")
+  if (c.model_type != "qwen3" && c.model_type != "llama" && c.model_type != "qwen2")
     fail(Location{where, 0, 0, "/model_type"}, "unsupported model_type '" + c.model_type + "'",
-         "russ implements the 'qwen3' and 'llama' families");
+         "russ implements the 'qwen3', 'qwen2' and 'llama' families");
   c.qk_norm = c.model_type == "qwen3";
   c.vocab_size = get_or<int64_t>(j, "vocab_size", -1, where);
   c.hidden_size = get_or<int64_t>(j, "hidden_size", -1, where);
@@ -49,7 +49,8 @@ ModelConfig parse_model_config(const nlohmann::json& j, const std::string& where
   c.rms_norm_eps = get_or<double>(j, "rms_norm_eps", 1e-6, where);
   c.max_position_embeddings = get_or<int64_t>(j, "max_position_embeddings", 4096, where);
   c.tie_word_embeddings = get_or<bool>(j, "tie_word_embeddings", false, where);
-  c.attention_bias = get_or<bool>(j, "attention_bias", false, where);
+  // Qwen2 always has q/k/v biases (and none on o_proj); its config.json has no attention_bias key.
+  c.attention_bias = c.model_type == "qwen2" ? true : get_or<bool>(j, "attention_bias", false, where);
   if (get_or<bool>(j, "mlp_bias", false, where))
     fail(Location{where, 0, 0, "/mlp_bias"}, "mlp_bias=true is not supported", "use a checkpoint without MLP biases");
   const std::string act = get_or<std::string>(j, "hidden_act", "silu", where);
@@ -134,7 +135,8 @@ nlohmann::json model_config_to_json(const ModelConfig& c) {
   nlohmann::json j = c.original.is_object() ? c.original : nlohmann::json::object();
   j.erase("rope_parameters");
   j.erase("dtype");
-  j["architectures"] = {c.model_type == "qwen3" ? "Qwen3ForCausalLM" : "LlamaForCausalLM"};
+  j["architectures"] = {c.model_type == "qwen3" ? "Qwen3ForCausalLM"
+                        : c.model_type == "qwen2" ? "Qwen2ForCausalLM" : "LlamaForCausalLM"};
   j["model_type"] = c.model_type;
   j["vocab_size"] = c.vocab_size;
   j["hidden_size"] = c.hidden_size;
@@ -149,7 +151,7 @@ nlohmann::json model_config_to_json(const ModelConfig& c) {
   j["rope_scaling"] = nullptr;
   j["max_position_embeddings"] = c.max_position_embeddings;
   j["tie_word_embeddings"] = c.tie_word_embeddings;
-  j["attention_bias"] = c.attention_bias;
+  if (c.model_type != "qwen2") j["attention_bias"] = c.attention_bias;
   j["attention_dropout"] = 0.0;
   j["torch_dtype"] = c.torch_dtype;
   if (c.model_type == "llama") j["mlp_bias"] = false;

@@ -1,16 +1,22 @@
 // SentencePiece training (in memory) and encoding/decoding with russ::Error on failure, through the isolated
-// libruss_spm.so module (spm_backend.h explains the protobuf clash that makes it a module).
+// libruss_spm.so module (spm_backend.h explains the protobuf clash that makes it a module); byte-level BPE
+// through BpeTokenizer. Which one a path holds is decided here (load()).
 #include "model/tokenizer.h"
 
 #include <dlfcn.h>
 #include <unistd.h>
 
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <mutex>
 #include <sstream>
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/text.h"
+#include "model/bpe_tokenizer.h"
+#include "model/gguf.h"
 #include "model/spm_backend.h"
 
 namespace russ::model {
@@ -64,6 +70,21 @@ std::string join_symbols(const std::vector<std::string>& syms) {
   return out;
 }
 
+
+// A tokenizer.json rather than a SentencePiece protobuf: JSON text opens with '{'.
+bool looks_like_json(const std::string& bytes) {
+  for (char c : bytes) {
+    if (c == ' ' || c == '\n' || c == '\r' || c == '\t') continue;
+    return c == '{';
+  }
+  return false;
+}
+
+const std::string& empty_text() {
+  static const std::string none;
+  return none;
+}
+
 }  // namespace
 
 const std::vector<std::string>& default_special_symbols() {
@@ -74,6 +95,7 @@ const std::vector<std::string>& default_special_symbols() {
 }
 
 Tokenizer::Tokenizer() : sp_(backend_factory()()) {}
+Tokenizer::Tokenizer(NoBackend) {}
 Tokenizer::~Tokenizer() = default;
 Tokenizer::Tokenizer(Tokenizer&&) noexcept = default;
 Tokenizer& Tokenizer::operator=(Tokenizer&&) noexcept = default;
@@ -100,7 +122,15 @@ Tokenizer Tokenizer::train(const std::vector<std::string>& corpus, const Tokeniz
   return from_serialized(proto, "<trained tokenizer>");
 }
 
+Tokenizer Tokenizer::from_bpe(BpeTokenizer bpe) {
+  Tokenizer t{NoBackend{}};
+  t.bpe_ = std::make_unique<BpeTokenizer>(std::move(bpe));
+  t.where_ = t.bpe_->spec().where;
+  return t;
+}
+
 Tokenizer Tokenizer::from_serialized(const std::string& bytes, const std::string& where) {
+  if (looks_like_json(bytes)) return from_bpe(bpe_from_tokenizer_json(bytes, where));
   Tokenizer t;
   std::string err;
   if (!t.sp_->load(bytes, &err))
@@ -111,11 +141,25 @@ Tokenizer Tokenizer::from_serialized(const std::string& bytes, const std::string
   return t;
 }
 
-Tokenizer Tokenizer::load(const std::string& path) { return from_serialized(read_file(path), path); }
+Tokenizer Tokenizer::load(const std::string& path) {
+  if (is_directory(path)) {
+    for (const char* name : {"tokenizer.model", "tokenizer.json"})
+      if (file_exists(path + "/" + name)) return load(path + "/" + name);
+    fail(Location{path}, "the directory holds neither tokenizer.model nor tokenizer.json",
+         "give a tokenizer file, a .gguf, or a model directory that ships its tokenizer");
+  }
+  if (is_gguf_path(path)) return from_bpe(bpe_from_gguf(GgufFile::open(path)));
+  if (text::ends_with(path, ".json")) return from_bpe(load_bpe_tokenizer_json(path));
+  const std::string bytes = read_file(path);
+  if (looks_like_json(bytes)) return from_bpe(load_bpe_tokenizer_json(path));
+  return from_serialized(bytes, path);
+}
 
 void Tokenizer::save(const std::string& path) const { write_file_atomic(path, serialized()); }
 
-std::string Tokenizer::serialized() const { return sp_->serialized(); }
+std::string Tokenizer::serialized() const { return bpe_ ? bpe_->to_tokenizer_json() : sp_->serialized(); }
+
+const char* Tokenizer::file_name() const { return bpe_ ? "tokenizer.json" : "tokenizer.model"; }
 
 void Tokenizer::build_token_texts() {
   const int n = sp_->piece_size();
@@ -140,7 +184,13 @@ void Tokenizer::build_token_texts() {
   }
 }
 
+std::vector<int> Tokenizer::encode(const std::string& text, bool add_special) const {
+  if (bpe_) return bpe_->encode(text, add_special);
+  return encode(text);
+}
+
 std::vector<int> Tokenizer::encode(const std::string& text) const {
+  if (bpe_) return bpe_->encode(text);
   std::vector<int> ids;
   std::string err;
   if (!sp_->encode(text, &ids, &err)) fail(Location{where_}, "encoding failed: " + err);
@@ -148,6 +198,7 @@ std::vector<int> Tokenizer::encode(const std::string& text) const {
 }
 
 std::vector<std::string> Tokenizer::encode_pieces(const std::string& text) const {
+  if (bpe_) return bpe_->encode_pieces(text);
   std::vector<std::string> pieces;
   std::string err;
   if (!sp_->encode_pieces(text, &pieces, &err)) fail(Location{where_}, "encoding failed: " + err);
@@ -155,6 +206,7 @@ std::vector<std::string> Tokenizer::encode_pieces(const std::string& text) const
 }
 
 std::string Tokenizer::decode(const std::vector<int>& ids) const {
+  if (bpe_) return bpe_->decode(ids);
   for (int id : ids)
     if (id < 0 || id >= vocab_size())
       fail(Location{where_}, "token id " + std::to_string(id) + " is outside the vocabulary (size " +
@@ -164,17 +216,21 @@ std::string Tokenizer::decode(const std::vector<int>& ids) const {
   return out;
 }
 
-int Tokenizer::vocab_size() const { return sp_->piece_size(); }
+int Tokenizer::vocab_size() const { return bpe_ ? bpe_->vocab_size() : sp_->piece_size(); }
 int Tokenizer::piece_to_id(const std::string& piece) const {
+  if (bpe_) return bpe_->piece_to_id(piece);
   const int id = sp_->piece_to_id(piece);
   return (id == sp_->unk_id() && piece != sp_->id_to_piece(id)) ? -1 : id;
 }
-std::string Tokenizer::id_to_piece(int id) const { return sp_->id_to_piece(id); }
-int Tokenizer::bos_id() const { return sp_->bos_id(); }
-int Tokenizer::eos_id() const { return sp_->eos_id(); }
-int Tokenizer::pad_id() const { return sp_->pad_id(); }
-int Tokenizer::unk_id() const { return sp_->unk_id(); }
-const std::string& Tokenizer::token_text(int id) const { return texts_.at(id); }
-bool Tokenizer::is_control(int id) const { return sp_->is_control(id); }
+std::string Tokenizer::id_to_piece(int id) const { return bpe_ ? bpe_->id_to_piece(id) : sp_->id_to_piece(id); }
+int Tokenizer::bos_id() const { return bpe_ ? bpe_->bos_id() : sp_->bos_id(); }
+int Tokenizer::eos_id() const { return bpe_ ? bpe_->eos_id() : sp_->eos_id(); }
+int Tokenizer::pad_id() const { return bpe_ ? bpe_->pad_id() : sp_->pad_id(); }
+int Tokenizer::unk_id() const { return bpe_ ? bpe_->unk_id() : sp_->unk_id(); }
+const std::string& Tokenizer::token_text(int id) const {
+  if (bpe_) return bpe_->token_bytes(id);
+  return id >= 0 && id < static_cast<int>(texts_.size()) ? texts_[id] : empty_text();
+}
+bool Tokenizer::is_control(int id) const { return bpe_ ? bpe_->is_special(id) : sp_->is_control(id); }
 
 }  // namespace russ::model

@@ -74,7 +74,8 @@ struct AttentionImpl : torch::nn::Module {
     q_proj = register_module("q_proj", LoraLinear(c.hidden_size, c.q_dim(), c.attention_bias, o));
     k_proj = register_module("k_proj", LoraLinear(c.hidden_size, c.kv_dim(), c.attention_bias, o));
     v_proj = register_module("v_proj", LoraLinear(c.hidden_size, c.kv_dim(), c.attention_bias, o));
-    o_proj = register_module("o_proj", LoraLinear(c.q_dim(), c.hidden_size, c.attention_bias, o));
+    // Qwen2's attention_bias means q/k/v only (modeling_qwen2.py: o_proj has no bias).
+    o_proj = register_module("o_proj", LoraLinear(c.q_dim(), c.hidden_size, c.attention_bias && c.model_type != "qwen2", o));
     if (c.qk_norm) {
       q_norm = register_module("q_norm", RMSNorm(c.head_dim, c.rms_norm_eps, o));
       k_norm = register_module("k_norm", RMSNorm(c.head_dim, c.rms_norm_eps, o));

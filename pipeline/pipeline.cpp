@@ -82,8 +82,10 @@ void read_config(ConfigReader& r, PipelineConfig& c) {
             "give base_config too, or drop base_continue_config and name the finished base as base_model");
   must_exist("sft", c.sft);
   must_exist("ppo", c.ppo);
-  if (!c.base_model.empty() && !fs::exists(c.base_model + "/tokenizer.model"))
-    r.error("base_model", "'" + c.base_model + "' has no tokenizer.model", "point at a model directory russ wrote");
+  if (!c.base_model.empty() && !fs::exists(c.base_model + "/tokenizer.model") && !fs::exists(c.base_model + "/tokenizer.json") &&
+      !(fs::is_regular_file(c.base_model) && c.base_model.size() > 5 && c.base_model.compare(c.base_model.size() - 5, 5, ".gguf") == 0))
+    r.error("base_model", "'" + c.base_model + "' is neither a model directory with its tokenizer nor a .gguf file",
+            "point at a model directory russ wrote or at a GGUF (scripts/fetch_model.sh fetches SmolLM2's)");
 }
 
 json to_json(const PipelineConfig& c) {

@@ -139,7 +139,7 @@ const ToolSpec* ToolCatalog::find(const std::string& name) const {
 
 const ToolSpec& ToolCatalog::get(const std::string& name) const {
   const ToolSpec* t = find(name);
-  if (!t) fail("unknown tool '" + name + "'" + text::did_you_mean(name, names()) + "; known tools: " + text::join(names(), ", "));
+  if (!t) fail("unknown tool '" + text::clip(name) + "'" + text::did_you_mean(name, names()) + "; known tools: " + text::join(names(), ", "));
   return *t;
 }
 
@@ -151,7 +151,7 @@ std::vector<std::string> ToolCatalog::names() const {
 
 std::vector<SchemaViolation> ToolCatalog::validate(const ToolCall& call) const {
   const ToolSpec* t = find(call.name);
-  if (!t) return {{"", "unknown tool '" + call.name + "'" + text::did_you_mean(call.name, names())}};
+  if (!t) return {{"", "unknown tool '" + text::clip(call.name) + "'" + text::did_you_mean(call.name, names())}};
   return validate_schema(t->parameters, call.arguments);
 }
 

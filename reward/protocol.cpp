@@ -65,6 +65,29 @@ bool blank(const std::string& s, size_t b, size_t e) {
   return true;
 }
 
+// Where the JSON value starting at or after `begin` (whitespace skipped) ends, strings skipped, so that a
+// "</tool>" inside a string argument is not taken for the end of the block. `begin` itself when the text there
+// is not a balanced object or array (the parser then reports what is wrong).
+size_t json_value_end(const std::string& s, size_t begin) {
+  size_t i = begin;
+  while (i < s.size() && std::isspace(static_cast<unsigned char>(s[i]))) ++i;
+  if (i >= s.size() || (s[i] != '{' && s[i] != '[')) return begin;
+  size_t depth = 0;
+  for (; i < s.size(); ++i) {
+    const char ch = s[i];
+    if (ch == '"') {
+      for (++i; i < s.size() && s[i] != '"'; ++i)
+        if (s[i] == '\\') ++i;
+      if (i >= s.size()) return begin;
+    } else if (ch == '{' || ch == '[') {
+      ++depth;
+    } else if (ch == '}' || ch == ']') {
+      if (--depth == 0) return i + 1;
+    }
+  }
+  return begin;
+}
+
 struct Collector {
   ParsedResponse r;
   std::vector<std::pair<ParseStatus, std::string>> found;
@@ -105,10 +128,10 @@ ParsedResponse parse_response(const std::string& text, const ToolCatalog* catalo
     if (close == std::string::npos || (tool_open != std::string::npos && close > tool_open)) {
       c.add(ParseStatus::UnclosedThink, "<think> is never closed with </think> before the tool block");
       const size_t body_end = tool_open == std::string::npos ? text.size() : tool_open;
-      c.r.think = text::trim(text.substr(think_open + 7, body_end - think_open - 7));
+      c.r.think = text::utf8_sanitize(text::trim(text.substr(think_open + 7, body_end - think_open - 7)));
       cursor = body_end;
     } else {
-      c.r.think = text::trim(text.substr(think_open + 7, close - think_open - 7));
+      c.r.think = text::utf8_sanitize(text::trim(text.substr(think_open + 7, close - think_open - 7)));
       think_end = close + 8;
       cursor = think_end;
     }
@@ -126,7 +149,8 @@ ParsedResponse parse_response(const std::string& text, const ToolCatalog* catalo
     c.add(ParseStatus::TextOutsideBlocks, "text before <tool>");
 
   const size_t body_begin = tool_open + 6;
-  const size_t tool_close = text.find(kToolClose, body_begin);
+  // The block ends at the first </tool> after the JSON value, so a string argument may contain "</tool>".
+  const size_t tool_close = text.find(kToolClose, json_value_end(text, body_begin));
   if (tool_close == std::string::npos) {
     c.add(ParseStatus::UnclosedToolBlock, "<tool> is never closed with </tool>");
     return c.finish();
@@ -137,14 +161,10 @@ ParsedResponse parse_response(const std::string& text, const ToolCatalog* catalo
   else if (!blank(text, after, text.size()))
     c.add(ParseStatus::TextAfterBlock, "text after </tool>");
 
-  const std::string body = text.substr(body_begin, tool_close - body_begin);
   json j;
-  try {
-    j = json::parse(body);
-  } catch (const json::parse_error& e) {
-    std::string w = e.what();
-    const auto p = w.find("syntax error");
-    c.add(ParseStatus::InvalidJson, "the tool block is not valid JSON: " + (p == std::string::npos ? w : w.substr(p)));
+  std::string why;
+  if (!json_try_parse(std::string_view(text).substr(body_begin, tool_close - body_begin), j, why)) {
+    c.add(ParseStatus::InvalidJson, "the tool block is not valid JSON: " + why);
     return c.finish();
   }
   if (!j.is_object()) {
@@ -168,11 +188,11 @@ ParsedResponse parse_response(const std::string& text, const ToolCatalog* catalo
   }
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (it.key() != "name" && it.key() != "arguments")
-      c.add(ParseStatus::ExtraTopLevelKeys, "unexpected top-level key '" + it.key() + "' (only \"name\" and \"arguments\")");
+      c.add(ParseStatus::ExtraTopLevelKeys, "unexpected top-level key '" + text::clip(it.key()) + "' (only \"name\" and \"arguments\")");
   }
   if (catalog) {
     if (!catalog->find(call.name)) {
-      c.add(ParseStatus::UnknownTool, "unknown tool '" + call.name + "'" + text::did_you_mean(call.name, catalog->names()));
+      c.add(ParseStatus::UnknownTool, "unknown tool '" + text::clip(call.name) + "'" + text::did_you_mean(call.name, catalog->names()));
     } else {
       for (const auto& v : catalog->validate(call)) c.add(ParseStatus::SchemaViolation, v.message);
     }

@@ -142,7 +142,7 @@ std::vector<SchemaViolation> validate_schema(const Schema& s, const json& v, con
     }
     if (!found) {
       const std::string given = v.is_string() ? v.get<std::string>() : v.dump();
-      add("is '" + given + "', not one of: " + text::join(names, ", ") + text::did_you_mean(given, names));
+      add("is '" + text::clip(given) + "', not one of: " + text::join(names, ", ") + text::did_you_mean(given, names));
     }
   }
   if (v.is_number()) {
@@ -170,7 +170,7 @@ std::vector<SchemaViolation> validate_schema(const Schema& s, const json& v, con
       auto prop = s.properties.find(it.key());
       if (prop == s.properties.end()) {
         if (!s.additional_properties)
-          out.push_back({p, "argument '" + p + "' is not a parameter of this tool" + text::did_you_mean(it.key(), known)});
+          out.push_back({p, "argument '" + text::clip(p) + "' is not a parameter of this tool" + text::did_you_mean(it.key(), known)});
         continue;
       }
       auto sub = validate_schema(prop->second, it.value(), p);

@@ -3,6 +3,7 @@
 
 #include "common/error.h"
 #include "common/json_util.h"
+#include "common/text.h"
 
 namespace russ {
 
@@ -13,7 +14,7 @@ ToolCall ToolCall::from_json(const nlohmann::json& j, const std::string& where) 
   ToolCall c;
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (it.key() != "name" && it.key() != "arguments")
-      fail(where + ": unknown key '" + it.key() + "' (a tool call has only \"name\" and \"arguments\")");
+      fail(where + ": unknown key '" + text::clip(it.key()) + "' (a tool call has only \"name\" and \"arguments\")");
   }
   if (!j.contains("name") || !j["name"].is_string()) fail(where + ": \"name\" must be a string");
   c.name = j["name"].get<std::string>();

@@ -14,6 +14,8 @@
 #include <cerrno>
 #include <cstring>
 
+#include "common/json_util.h"
+
 namespace russ::rt {
 
 using nlohmann::json;
@@ -256,11 +258,8 @@ bool LineSocket::receive(json& msg, double timeout_s) {
       const std::string line = buf_.substr(0, nl);
       buf_.erase(0, nl + 1);
       if (line.empty() || line == "\r") continue;
-      try {
-        msg = json::parse(line);
-      } catch (const json::parse_error&) {
-        return false;
-      }
+      std::string why;  // deep nesting, numbers beyond a double, bad UTF-8: a broken peer, like bad JSON
+      if (!json_try_parse(line, msg, why)) return false;
       return msg.is_object();
     }
     const int fd = fd_;
@@ -277,7 +276,7 @@ bool LineSocket::receive(json& msg, double timeout_s) {
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) return false;
     buf_.append(chunk, size_t(n));
-    if (buf_.size() > (size_t(256) << 20)) return false;  // no line is ever this long
+    if (buf_.size() > kMaxBridgeLineBytes) return false;  // no line is ever this long
   }
 }
 

@@ -20,6 +20,9 @@
 namespace russ::rt {
 
 inline constexpr const char* kBridgeProtocol = "russ-bridge-v1";
+// The longest message line russ reads from the robot (a depth cloud in base64 is the largest, ~10 MB); longer
+// lines, JSON nested deeper than kMaxJsonDepth or numbers beyond a double count as a lost connection.
+inline constexpr size_t kMaxBridgeLineBytes = size_t(256) << 20;
 
 // Wire encodings shared by both ends (docs/bridge.md).
 nlohmann::json pose_to_json(const Pose& p);              // {"p": [x, y, z], "R": [[..], [..], [..]]} (rows)
@@ -52,7 +55,8 @@ class LineSocket {
   int fd() const { return fd_; }
   // False when the connection is gone.
   bool send(const nlohmann::json& msg);
-  // Next message; false on EOF, error, bad JSON line or after `timeout_s` (< 0 = wait forever).
+  // Next message; false on EOF, error, bad JSON line (json_try_parse), a line over kMaxBridgeLineBytes, or after
+  // `timeout_s` (< 0 = wait forever).
   bool receive(nlohmann::json& msg, double timeout_s);
   void close();
 

@@ -11,6 +11,7 @@
 
 #include "common/error.h"
 #include "common/files.h"
+#include "common/json_util.h"
 #include "guidelines/handbook.h"
 
 namespace russ::rt {
@@ -44,11 +45,10 @@ struct Sha256 {
 };
 
 json read_json(const std::string& path) {
-  try {
-    return json::parse(read_file(path));
-  } catch (const json::parse_error& e) {
-    fail(Location{path}, std::string("not valid JSON: ") + e.what());
-  }
+  json j;
+  std::string why;
+  if (!json_try_parse(read_file(path), j, why)) fail(Location{path}, "not valid JSON: " + why);
+  return j;
 }
 
 // Every regular file under `dir`, relative to it, sorted.
@@ -65,7 +65,9 @@ void copy_tree(const std::string& from, const std::string& to) {
   }
 }
 
-bool is_model_dir(const std::string& d) { return file_exists(d + "/config.json") && file_exists(d + "/tokenizer.model"); }
+bool is_model_dir(const std::string& d) {
+  return file_exists(d + "/config.json") && (file_exists(d + "/tokenizer.model") || file_exists(d + "/tokenizer.json"));
+}
 
 // The chat template the run was trained with: the first "chat_template" object found in the stage configs
 // (top level or under "sft"/"ppo"), else the default (compact).
@@ -77,10 +79,7 @@ std::pair<ChatTemplateConfig, std::string> find_chat_template(const std::vector<
       if (!j || !j->is_object() || !j->contains("chat_template")) continue;
       const json& t = (*j)["chat_template"];
       if (!t.is_object()) fail(Location{path, 0, 0, "/chat_template"}, "chat_template must be an object");
-      ChatTemplateConfig cfg;
-      cfg.form = t.value("form", cfg.form);
-      cfg.max_history_turns = t.value("max_history_turns", cfg.max_history_turns);
-      return {cfg, path};
+      return {chat_template_config_from_json(t), path};
     }
   }
   return {ChatTemplateConfig{}, "default"};
@@ -148,11 +147,11 @@ json export_bundle(const ExportOptions& opt) {
     fail(Location{run}, "no merged model found (looked for ppo/model, sft/model and model/ with config.json and tokenizer.model)",
          "export a run that finished `russ train sft` (or the pipeline)");
   std::vector<std::pair<std::string, std::string>> adapters;  // (name, dir)
-  for (const auto& [name, d] : std::vector<std::pair<std::string, std::string>>{
+  for (const auto& candidate : std::vector<std::pair<std::string, std::string>>{
            {"sft", run + "/sft/adapter"}, {"ppo", run + "/ppo/adapter"}, {"sft", run + "/adapter"}})
-    if (file_exists(d + "/adapter_config.json") &&
-        std::none_of(adapters.begin(), adapters.end(), [&](const auto& a) { return a.first == name; }))
-      adapters.push_back({name, d});
+    if (file_exists(candidate.second + "/adapter_config.json") &&
+        std::none_of(adapters.begin(), adapters.end(), [&](const auto& a) { return a.first == candidate.first; }))
+      adapters.push_back(candidate);  // no structured binding: a lambda cannot capture one in C++17 (clang refuses)
   const auto [tmpl_cfg, tmpl_source] = find_chat_template(
       {run + "/" + stage + "/config.json", fs::path(model_dir).parent_path().string() + "/config.json", run + "/config.json"});
   const std::string handbook = find_handbook(run + "/config.json", opt.handbook_dir);
@@ -232,6 +231,9 @@ json export_bundle(const ExportOptions& opt) {
     }
   }
   const json model_config = read_json(model_dir + "/config.json");
+  json tmpl_manifest = russ::to_json(tmpl_cfg);
+  tmpl_manifest["version"] = tmpl.version();
+  tmpl_manifest["source"] = tmpl_source;
   json manifest = {
       {"format", kBundleFormat},
       {"russ_version", RUSS_VERSION},
@@ -241,8 +243,7 @@ json export_bundle(const ExportOptions& opt) {
                  {"model_type", model_config.value("model_type", "")},
                  {"architectures", model_config.value("architectures", json::array())}, {"eval", model_eval}}},
       {"adapters", json::object()},
-      {"chat_template", {{"form", tmpl_cfg.form}, {"max_history_turns", tmpl_cfg.max_history_turns},
-                         {"version", tmpl.version()}, {"source", tmpl_source}}},
+      {"chat_template", tmpl_manifest},
       {"handbook", {{"dir", "handbook"}, {"source", fs::absolute(handbook).lexically_normal().string()},
                     {"catalog_version", hb.catalog.version()}, {"guidelines", hb.guidelines.size()},
                     {"heldout", hb.split("heldout").size()}}},
@@ -269,12 +270,9 @@ std::vector<std::string> verify_bundle(const std::string& dir) {
   std::vector<std::string> problems;
   if (!file_exists(dir + "/manifest.json")) return {"no manifest.json"};
   json m;
-  try {
-    m = json::parse(read_file(dir + "/manifest.json"));
-  } catch (const json::parse_error& e) {
-    return {std::string("manifest.json is not valid JSON: ") + e.what()};
-  }
-  if (!m.is_object() || m.value("format", "") != kBundleFormat)
+  std::string why;
+  if (!json_try_parse(read_file(dir + "/manifest.json"), m, why)) return {"manifest.json is not valid JSON: " + why};
+  if (!m.is_object() || !m.contains("format") || m["format"] != kBundleFormat)
     return {"manifest format is not " + std::string(kBundleFormat)};
   if (!m.contains("files") || !m["files"].is_object() || m["files"].empty()) return {"manifest lists no files"};
   for (const auto& [rel, entry] : m["files"].items()) {
@@ -309,10 +307,9 @@ Bundle open_bundle(const std::string& dir) {
   }
   Bundle b;
   b.dir = dir;
-  b.manifest = json::parse(read_file(dir + "/manifest.json"));
+  b.manifest = read_json(dir + "/manifest.json");
   const json& t = b.manifest.at("chat_template");
-  b.chat_template.form = t.at("form").get<std::string>();
-  b.chat_template.max_history_turns = t.at("max_history_turns").get<int>();
+  b.chat_template = chat_template_config_from_json(t);
   b.template_version = t.at("version").get<std::string>();
   const Handbook hb = Handbook::load(b.handbook_dir());
   const std::string here = ChatTemplate(b.chat_template, hb.catalog.openai_tools()).version();

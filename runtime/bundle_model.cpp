@@ -32,7 +32,7 @@ std::unique_ptr<ModelPolicy> bundle_policy(const Bundle& b, const ToolCatalog& c
 ModelEngine::ModelEngine(const Bundle& b, const ToolCatalog& catalog, std::string model_id)
     : id_(model_id.empty() ? "russ-" + b.manifest.at("model").value("stage", std::string("model")) : std::move(model_id)),
       tmpl_(b.chat_template, catalog.openai_tools()) {
-  tok_ = model::Tokenizer::load(b.model_dir() + "/tokenizer.model");
+  tok_ = model::load_tokenizer_for(b.model_dir());
   model_ = model::load_pretrained(b.model_dir());
   model_->eval();
   gen_ = std::make_unique<model::Generator>(model_, &tok_, catalog.openai_tools());

@@ -7,7 +7,11 @@
 // Binds 127.0.0.1 unless told otherwise, optional API key (Authorization: Bearer), limits on request size,
 // message count and max_tokens; concurrent clients are served by a thread pool and the engine is called
 // under one FIFO lock (one model, serialised, first come first served). Malformed requests get a 4xx
-// OpenAI-style error, never a crash.
+// OpenAI-style error, never a crash; 500 only when russ itself fails.
+// Hostile clients: a request's headers and body must arrive within `request_timeout_s` of its first byte
+// (slow clients cannot hold a worker), bodies larger than `max_body_bytes` are refused with 413 whether sent
+// with Content-Length or chunked (at most that much is read), and JSON nested deeper than kMaxJsonDepth,
+// numbers beyond a double and ill-formed UTF-8 are 400 before anything recursive sees them.
 // Torch-free: the model is behind ChatEngine (runtime/bundle_model.h implements it).
 #pragma once
 
@@ -55,7 +59,9 @@ struct ServerOptions {
   int max_messages = 256;
   int max_tokens_limit = 1024;        // larger max_tokens: 400
   int default_max_tokens = 320;
-  int threads = 8;
+  int threads = 64;                   // connection workers (cheap while waiting; the model is one lock anyway)
+  double request_timeout_s = 10;      // headers + body of one request must arrive within this; else closed
+  double idle_timeout_s = 5;          // a kept-alive connection waits this long for its next request
   bool keep_client_system = false;    // false: the bundle's system prompt replaces the client's
 };
 

@@ -467,9 +467,7 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
 
   // Policy (SFT model + fresh LoRA, reference = adapter off), value head, tokenizer, catalog, contexts.
-  if (!file_exists(cfg.policy_model + "/tokenizer.model"))
-    fail(Location{cfg.policy_model}, "no tokenizer.model", "start PPO from a directory written by russ train sft (RUN/sft/model)");
-  const model::Tokenizer tok = model::Tokenizer::load(cfg.policy_model + "/tokenizer.model");
+  const model::Tokenizer tok = model::load_tokenizer_for(cfg.policy_model);  // RUN/sft/model's tokenizer
   Policy policy = build_policy(cfg);
   const std::string hb_dir = cfg.handbook.empty() ? opt.handbook_dir : cfg.handbook;
   if (hb_dir.empty()) fail("no handbook", "set handbook in the PPO config or pass --handbook");

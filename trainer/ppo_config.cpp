@@ -131,6 +131,9 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   if (c.probe_contexts < 0) r.error("probe_contexts", "probe_contexts must be >= 0 (0 = off)");
   if (c.probe_contexts > 0 && c.mode != "step") r.error("probe_contexts", "the reward probe samples trace contexts (step mode)");
   if (c.probe_samples <= 0) r.error("probe_samples", "probe_samples must be positive");
+  if (seed < 0) r.error("seed", "seed must be >= 0");
+  if (c.entropy_coef < 0) r.error("entropy_coef", "entropy_coef must be >= 0");
+  check_optimizer_config(r, c.weight_decay, c.beta1, c.beta2, c.eps, c.grad_clip);
 }
 
 nlohmann::json to_json(const PpoConfig& c) {

@@ -31,9 +31,9 @@ namespace {
 // ---- model ---------------------------------------------------------------------------------------------
 
 model::Tokenizer load_tokenizer(const SftConfig& cfg) {
-  const std::string path = cfg.base_model.empty() ? cfg.tokenizer : cfg.base_model + "/tokenizer.model";
-  if (!file_exists(path)) fail(Location{path}, "no tokenizer.model", "a base model directory ships its tokenizer.model");
-  return model::Tokenizer::load(path);
+  if (!cfg.base_model.empty()) return model::load_tokenizer_for(cfg.base_model);  // a model dir's or a .gguf's own
+  if (!file_exists(cfg.tokenizer)) fail(Location{cfg.tokenizer}, "no tokenizer file", "give a tokenizer.model or tokenizer.json");
+  return model::Tokenizer::load(cfg.tokenizer);
 }
 
 model::CausalLM build_model(const SftConfig& cfg, const model::Tokenizer& tok) {

@@ -12,20 +12,27 @@ void read_lora_config(ConfigReader& r, model::LoraConfig& c) {
   r.optional("target_modules", c.target_modules);
   r.optional("use_rslora", c.use_rslora);
   if (c.r <= 0) r.error("r", "LoRA rank must be positive");
+  if (c.r > 65536) r.error("r", "LoRA rank must be at most 65536");
+  if (!(c.alpha > 0)) r.error("alpha", "LoRA alpha must be positive");
+  if (!(c.dropout >= 0 && c.dropout < 1)) r.error("dropout", "LoRA dropout must be in [0, 1)");
+  if (c.target_modules.empty()) r.error("target_modules", "target_modules must name at least one module");
 }
 
-void read_chat_template_config(ConfigReader& r, ChatTemplateConfig& c) {
-  r.one_of("form", c.form, {"compact", "full"});
-  r.optional("max_history_turns", c.max_history_turns);
+void check_optimizer_config(const ConfigReader& r, double weight_decay, double beta1, double beta2, double eps, double grad_clip) {
+  if (!(weight_decay >= 0)) r.error("weight_decay", "weight_decay must be >= 0");
+  if (!(beta1 >= 0 && beta1 < 1)) r.error("beta1", "beta1 must be in [0, 1)");
+  if (!(beta2 >= 0 && beta2 < 1)) r.error("beta2", "beta2 must be in [0, 1)");
+  if (!(eps > 0)) r.error("eps", "eps must be positive");
+  if (!(grad_clip >= 0)) r.error("grad_clip", "grad_clip must be >= 0 (0 = off)");
 }
+
+void read_chat_template_config(ConfigReader& r, ChatTemplateConfig& c) { russ::read_config(r, c); }
 
 nlohmann::json lora_to_json(const model::LoraConfig& c) {
   return {{"r", c.r}, {"alpha", c.alpha}, {"dropout", c.dropout}, {"target_modules", c.target_modules}, {"use_rslora", c.use_rslora}};
 }
 
-nlohmann::json chat_template_to_json(const ChatTemplateConfig& c) {
-  return {{"form", c.form}, {"max_history_turns", c.max_history_turns}};
-}
+nlohmann::json chat_template_to_json(const ChatTemplateConfig& c) { return russ::to_json(c); }
 
 std::string absolute_path(const std::string& p) {
   if (p.empty()) return p;
@@ -86,6 +93,13 @@ void read_config(ConfigReader& r, SftConfig& c) {
   if (c.warmup_steps < 0) r.error("warmup_steps", "warmup_steps must be >= 0");
   if (c.log_every <= 0) r.error("log_every", "log_every must be positive");
   if (c.keep_checkpoints <= 0) r.error("keep_checkpoints", "keep at least one checkpoint");
+  if (c.max_seq_len > (1 << 20)) r.error("max_seq_len", "max_seq_len must be at most 1048576");
+  if (c.val_max_episodes < 0) r.error("val_max_episodes", "val_max_episodes must be >= 0");
+  if (c.eval_every < 0) r.error("eval_every", "eval_every must be >= 0 (0 = off)");
+  if (c.checkpoint_every < 0) r.error("checkpoint_every", "checkpoint_every must be >= 0 (0 = off)");
+  if (!(c.min_lr_ratio >= 0 && c.min_lr_ratio <= 1)) r.error("min_lr_ratio", "min_lr_ratio must be in [0, 1]");
+  if (seed < 0) r.error("seed", "seed must be >= 0");
+  check_optimizer_config(r, c.weight_decay, c.beta1, c.beta2, c.eps, c.grad_clip);
 }
 
 nlohmann::json to_json(const SftConfig& c) {

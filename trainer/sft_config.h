@@ -60,6 +60,9 @@ SftConfig load_sft_config(const std::string& path);
 
 // Pieces every trainer config shares (the "lora" and "chat_template" sections, path resolution).
 void read_lora_config(ConfigReader& r, model::LoraConfig& c);
+// Refuses optimiser settings outside their domain (AdamW: beta1, beta2 in [0, 1), eps > 0, weight_decay >= 0,
+// grad_clip >= 0 with 0 = off), each with the file:line and JSON pointer of the offending key.
+void check_optimizer_config(const ConfigReader& r, double weight_decay, double beta1, double beta2, double eps, double grad_clip);
 void read_chat_template_config(ConfigReader& r, ChatTemplateConfig& c);
 nlohmann::json lora_to_json(const model::LoraConfig& c);
 nlohmann::json chat_template_to_json(const ChatTemplateConfig& c);

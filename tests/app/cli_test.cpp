@@ -1,7 +1,9 @@
 // Tests of the russ binary as a user runs it: exit codes, JSON outputs, and located error messages.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -109,4 +111,89 @@ TEST(Cli, BadInputsGiveLocatedErrorsAndExitOne) {
   const CliRun missing = run("reward score --ref /nonexistent.json --pred /nonexistent.txt");
   EXPECT_EQ(missing.code, 1);
   EXPECT_NE(missing.out.find("/nonexistent.json"), std::string::npos);
+}
+
+// ---- hostile inputs (issue 22): no crash, no hang, a located error or a JSON answer ----
+
+namespace {
+std::string deep_object(size_t depth) {
+  std::string s;
+  for (size_t i = 0; i < depth; ++i) s += "{\"a\":";
+  s += "1";
+  for (size_t i = 0; i < depth; ++i) s += "}";
+  return s;
+}
+}  // namespace
+
+TEST(CliHostile, RewardScoreOnADeeplyNestedPredictionAnswersInvalidJson) {
+  const std::string ref = tmp("h_ref.json", R"({"name": "finish", "arguments": {"status": "success"}})");
+  const std::string pred = tmp("h_deep.txt", "<think>x</think><tool>{\"name\": \"finish\", \"arguments\": " + deep_object(60000) + "}</tool>");
+  const CliRun r = run("reward score --ref " + ref + " --pred " + pred);
+  ASSERT_EQ(r.code, 0) << r.out.substr(0, 300);
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["valid"], false);
+  EXPECT_NE(j["error"].get<std::string>().find("nesting deeper than"), std::string::npos) << j.dump();
+}
+
+TEST(CliHostile, RewardScoreOnIllFormedUtf8AndHugeNumbersStillPrintsJson) {
+  const std::string ref = tmp("h_ref2.json", R"({"name": "finish", "arguments": {"status": "success"}})");
+  for (const std::string& body : {std::string("{\"name\": \"finish\", \"arguments\": {\"summary\": \"\xff\"}}"),
+                                  std::string("{\"name\": \"finish\", \"arguments\": {\"n\": 1e309}}"),
+                                  "{\"name\": \"finish\", \"arguments\": {\"n\": " + std::string(10000, '9') + "}}"}) {
+    const CliRun r = run("reward score --ref " + ref + " --pred " + tmp("h_pred.txt", "<think>\xfe</think><tool>" + body + "</tool>"));
+    ASSERT_EQ(r.code, 0) << r.out.substr(0, 300);
+    EXPECT_EQ(json::parse(r.out)["valid"], false);
+  }
+}
+
+TEST(CliHostile, DeeplyNestedReferenceAndConfigAreLocatedErrors) {
+  const CliRun ref = run("reward score --ref " + tmp("h_deepref.json", "{\"name\": \"finish\",\n\"arguments\": " + deep_object(60000) + "}") +
+                         " --pred " + tmp("h_p.txt", "x"));
+  EXPECT_EQ(ref.code, 1) << ref.out.substr(0, 300);
+  EXPECT_NE(ref.out.find("h_deepref.json:2"), std::string::npos) << ref.out.substr(0, 300);
+  const CliRun cfg = run("demo --config " + tmp("h_deepcfg.json", "{\"query\": " + deep_object(60000) + "}"));
+  EXPECT_EQ(cfg.code, 1);
+  EXPECT_NE(cfg.out.find("nesting deeper than"), std::string::npos) << cfg.out.substr(0, 300);
+}
+
+TEST(CliHostile, OutOfRangeNumbersInAConfigNameTheFileAndLine) {
+  const std::string out = (std::filesystem::temp_directory_path() / "russ_cli_h_dataset").string();
+  std::filesystem::remove_all(out);
+  const CliRun inf = run("dataset build --config " + tmp("h_inf.json", "{\n\"val_fraction\": 1e999\n}") + " --out " + out);
+  EXPECT_EQ(inf.code, 1);
+  EXPECT_NE(inf.out.find("h_inf.json:2"), std::string::npos) << inf.out;
+  EXPECT_EQ(inf.out.find("internal error"), std::string::npos) << inf.out;
+  const CliRun big = run("dataset build --config " + tmp("h_big.json", "{\n\"first_seed\": 9223372036854775808\n}") + " --out " + out);
+  EXPECT_EQ(big.code, 1);
+  EXPECT_NE(big.out.find("h_big.json:2"), std::string::npos) << big.out;
+  const CliRun seeds = run("dataset build --config " + tmp("h_seeds.json", "{\n\"seeds_per_guideline\": 1e9\n}") + " --out " + out);
+  EXPECT_EQ(seeds.code, 1);
+  EXPECT_NE(seeds.out.find("h_seeds.json:2"), std::string::npos) << seeds.out;
+  const CliRun dup = run("dataset build --config " + tmp("h_dup.json", "{\n\"workers\": 1,\n\"workers\": 2\n}") + " --out " + out);
+  EXPECT_EQ(dup.code, 1);
+  EXPECT_NE(dup.out.find("h_dup.json:3"), std::string::npos) << dup.out;
+  EXPECT_NE(dup.out.find("duplicate key 'workers'"), std::string::npos) << dup.out;
+  EXPECT_FALSE(std::filesystem::exists(out)) << "a refused config must not leave a run directory";
+}
+
+TEST(CliHostile, ValidateOnAnEmptyDirectoryFails) {
+  const auto dir = std::filesystem::temp_directory_path() / "russ_cli_h_empty";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const CliRun r = run("guidelines validate " + dir.string());
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_NE(r.out.find("no guideline files"), std::string::npos) << r.out;
+}
+
+TEST(CliHostile, AFifoGivenAsAFileIsRefusedAtOnce) {
+  const auto fifo = std::filesystem::temp_directory_path() / ("russ_cli_h_fifo_" + std::to_string(::getpid()) + ".yaml");
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const CliRun v = run("guidelines validate " + fifo.string());
+  EXPECT_EQ(v.code, 1);
+  EXPECT_NE(v.out.find("not a regular file"), std::string::npos) << v.out;
+  const CliRun d = run("demo --config " + fifo.string());
+  EXPECT_EQ(d.code, 1);
+  EXPECT_NE(d.out.find("not a regular file"), std::string::npos) << d.out;
+  std::filesystem::remove(fifo);
 }

@@ -77,11 +77,18 @@ INSTANTIATE_TEST_SUITE_P(
         BrokenCase{"conditional_last_step.yaml", "last step must apply unconditionally", 40},
         BrokenCase{"syntax_error.yaml", "invalid YAML", 0},
         BrokenCase{"id_mismatch.yaml", "differs from the file name 'id_mismatch'", 2},
-        BrokenCase{"leaking_heldout.yaml", "repeats training content", 23}),
+        BrokenCase{"leaking_heldout.yaml", "repeats training content", 23},
+        BrokenCase{"invalid_utf8.yaml", "invalid UTF-8", 4}),
     [](const ::testing::TestParamInfo<BrokenCase>& i) {
       std::string n = i.param.file;
       return n.substr(0, n.find('.'));
     });
+
+TEST(Validator, NoFilesToValidateIsAnError) {
+  const ValidationReport r = validate_guideline_files({}, kHandbook);
+  EXPECT_FALSE(r.ok());
+  EXPECT_TRUE(has(r, "no guideline files")) << dump(r);
+}
 
 TEST(Validator, HandbookLoadRefusesABrokenHandbookWithTheProblems) {
   try {

@@ -50,3 +50,22 @@ TEST(ModelCli, InfoAndLocatedErrors) {
   EXPECT_EQ(run("model logits --model " + std::string(RUSS_TEST_DATA) + "/model/tiny_qwen3 --ids 1,x --out /dev/null", &out), 1);
   EXPECT_NE(out.find("--ids"), std::string::npos) << out;
 }
+
+TEST(TokenizerCli, EncodesAndDecodesByteLevelBpeFromADirectoryOrATokenizerJson) {
+  const std::string dir = std::string(RUSS_TEST_DATA) + "/tokenizer/qwen3";
+  std::string out;
+  ASSERT_EQ(run("tokenizer encode --model " + dir + " --text 'a<|im_end|>b' --json", &out), 0) << out;
+  EXPECT_EQ(nlohmann::json::parse(out), nlohmann::json::array({64, 151645, 65}));
+  ASSERT_EQ(run("tokenizer encode --model " + dir + "/tokenizer.json --text 'a<|im_end|>b'", &out), 0) << out;
+  EXPECT_EQ(out, "64,151645,65\n");
+  const std::string text = "<think>line one</think>\n\tline two  \n";
+  const std::string file = russ::model::testing::temp_dir("cli_tok") + "/in.txt";
+  russ::write_file_atomic(file, text);
+  ASSERT_EQ(run("tokenizer encode --model " + dir + " --file " + file + " --json", &out), 0) << out;
+  std::string ids;
+  for (const auto& id : nlohmann::json::parse(out)) ids += (ids.empty() ? "" : ",") + std::to_string(id.get<int>());
+  ASSERT_EQ(run("tokenizer decode --model " + dir + " --ids " + ids, &out), 0) << out;
+  EXPECT_EQ(out, text + "\n");
+  EXPECT_NE(run("tokenizer encode --model " + dir, &out), 0);  // neither --text nor --file
+  EXPECT_NE(out.find("--file"), std::string::npos) << out;
+}

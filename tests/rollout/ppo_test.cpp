@@ -506,6 +506,9 @@ TEST(PpoConfig, UnknownKeysAndContradictionsAreRejected) {
                             "skip_uniform_groups": true, "advantage": "group", "probe_contexts": 64,
                             "log_update_direction": true, "loss_aggregation": "sequence_mean"})"));
   EXPECT_THROW(parse(R"({"policy_model": "m", "train_data": "t", "loss_aggregation": "token_sum"})"), Error);
+  for (const char* bad : {R"("beta1": 7)", R"("eps": -1)", R"("weight_decay": -1)", R"("grad_clip": -5)", R"("entropy_coef": -1)",
+                          R"("seed": -1)"})
+    EXPECT_THROW(parse(std::string(R"({"policy_model": "m", "train_data": "t", )") + bad + "}"), Error) << bad;
   const PpoConfig d = parse(R"({"policy_model": "m", "train_data": "t.jsonl"})");
   EXPECT_EQ(d.lora.r, 8);
   EXPECT_EQ(d.num_ppo_epochs, 4);

@@ -5,7 +5,7 @@ add_dependencies(test_runtime russ)
 # Deployed runtime (torch-free): bundles, the robot bridge against a peer process, audit and report.
 add_executable(bridge_peer bridge_peer.cpp)
 target_link_libraries(bridge_peer PRIVATE russ_deploy_core)
-russ_add_test(deploy SOURCES bundle_test.cpp bridge_test.cpp LIBS russ_deploy_core)
+russ_add_test(deploy SOURCES bundle_test.cpp bridge_test.cpp bridge_hostile_test.cpp LIBS russ_deploy_core)
 target_compile_definitions(test_deploy PRIVATE RUSS_BRIDGE_PEER="$<TARGET_FILE:bridge_peer>")
 add_dependencies(test_deploy bridge_peer)
 
@@ -16,3 +16,6 @@ if(TARGET russ_deploy)
   russ_add_test(deploy_model SOURCES deploy_model_test.cpp LIBS russ_deploy PkgConfig::RUSS_HTTPLIB_T)
   add_dependencies(test_deploy_model russ)  # runs `russ eval --bundle` and `russ run --bundle`
 endif()
+
+# The HTTP server against hostile clients, torch-free (a canned ChatEngine, raw sockets): limits, deadlines, 4xx.
+russ_add_test(server SOURCES openai_server_test.cpp LIBS russ_deploy_core)

@@ -185,6 +185,32 @@ TEST(SftConfig, RejectsUnknownKeysAndContradictions) {
   EXPECT_THROW(load_sft_config(dir + "/lora.json"), Error);
 }
 
+TEST(SftConfig, OptimiserAndLoraSettingsOutsideTheirDomainAreRefusedWithTheirLineAndPointer) {
+  const std::string dir = temp_dir("config_domain");
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"beta1", "7"}, {"beta2", "1"}, {"eps", "-1"}, {"weight_decay", "-1"}, {"grad_clip", "-5"}, {"min_lr_ratio", "-3"},
+      {"min_lr_ratio", "1.5"}, {"val_max_episodes", "-1"}, {"max_seq_len", "1e9"}, {"seed", "-2"}};
+  for (const auto& [key, value] : bad) {
+    write_file_atomic(dir + "/c.json", "{\"base_model\": \"b\", \"train_data\": \"t\",\n\"" + key + "\": " + value + "}");
+    try {
+      load_sft_config(dir + "/c.json");
+      ADD_FAILURE() << key << " = " << value << " accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.where().line, 2) << e.what();
+      EXPECT_EQ(e.where().pointer, "/" + key) << e.what();
+    }
+  }
+  write_file_atomic(dir + "/l.json", R"({"base_model": "b", "train_data": "t", "lora": {"dropout": 5}})");
+  try {
+    load_sft_config(dir + "/l.json");
+    ADD_FAILURE() << "lora.dropout 5 accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.where().pointer, "/lora/dropout") << e.what();
+  }
+  write_file_atomic(dir + "/ok.json", R"({"base_model": "b", "train_data": "t", "grad_clip": 0, "beta1": 0, "min_lr_ratio": 1})");
+  EXPECT_NO_THROW(load_sft_config(dir + "/ok.json"));  // 0 = no clipping; the domain edges are allowed
+}
+
 TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const std::string configs = std::string(RUSS_TEST_DATA) + "/../../configs";
   // The embedded default is fully fine-tuned (configs/sft.json, docs/notes/issue-6.md); LoRA r16 stays configured.

@@ -1,0 +1,6 @@
+a: |
+  multi
+  line
+b: >
+  folded
+c: [a, {b: c}]
