@@ -37,12 +37,17 @@ void register_eval(CLI::App& app) {
   static std::string model_dir, adapter, out, metrics, bundle_dir;
   static bool expert = false, unconstrained = false, any_key_order = false, values_across_steps = false;
   static int max_new_tokens = ModelPolicyOptions{}.max_new_tokens;
+  static ChatTemplateConfig eval_template;
   static int max_think_chars = ModelPolicyOptions{}.max_think_chars;
   static std::string context_enums = "default";
   static EvalOptions opt;
   e->add_option("--model", model_dir, "HF model directory with tokenizer.model (e.g. runs/sft/model)");
   e->add_option("--bundle", bundle_dir, "Evaluate a bundle (russ export) as `russ run` runs it: its model, chat template, handbook and the run's eval limits")
       ->excludes("--model");
+  static CLI::Option* format_opt = e->add_option("--chat-format", eval_template.chat_format, "--model: whose chat template frames the prompt (must match the training data): russ (default) | smollm2 | qwen3")
+      ->check(CLI::IsMember({"russ", "smollm2", "qwen3"}));
+  static CLI::Option* form_opt = e->add_option("--template-form", eval_template.form, "--model: prompt form, compact (default) | full")->check(CLI::IsMember({"compact", "full"}));
+  static CLI::Option* history_opt = e->add_option("--max-history-turns", eval_template.max_history_turns, "--model: history turns shown (0 = all)")->check(CLI::Range(0, 1000));
   e->add_flag("--expert", expert, "Evaluate the expert policy instead (the grader's self-test)");
   e->add_option("--adapter", adapter, "PEFT adapter directory on top of --model");
   e->add_option("--split", opt.split, "heldout | train | all")->check(CLI::IsMember({"heldout", "train", "all"}));
@@ -76,9 +81,13 @@ void register_eval(CLI::App& app) {
       model_dir = b.model_dir();
       hb_dir = b.handbook_dir();
       mo.chat_template = b.chat_template;
+      if (format_opt->count() || form_opt->count() || history_opt->count())
+        fail("--chat-format, --template-form and --max-history-turns are for --model; a bundle carries its own template");
       if (steps_opt->count() == 0) opt.max_episode_steps = b.eval_setting("max_episode_steps", opt.max_episode_steps);
       if (tokens_opt->count() == 0) max_new_tokens = b.eval_setting("max_new_tokens", max_new_tokens);
       if (think_opt->count() == 0) max_think_chars = b.eval_setting("max_think_chars", max_think_chars);
+    } else {
+      mo.chat_template = eval_template;
     }
     const Handbook hb = Handbook::load(hb_dir);
     const std::vector<std::string> unknown = model::unknown_argument_keys(hb.catalog.openai_tools(), parse_context_enums(context_enums));

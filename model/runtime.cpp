@@ -43,9 +43,25 @@ std::string configure_runtime(const RuntimeOptions& opt) {
   return "threads=" + std::to_string(threads) + " malloc=" + (tune ? "tuned" : "default");
 }
 
-CpuAutocastBf16::CpuAutocastBf16(bool enabled)
+bool cpu_has_fast_bf16() {
+  static const bool fast = [] {
+    if (const char* env = std::getenv("RUSS_BF16"); env && *env) return std::string(env) != "0";
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vl") &&
+           __builtin_cpu_supports("avx512dq");
+  }();
+  return fast;
+}
+
+std::string bf16_autocast_description(bool requested) {
+  if (!requested) return "off";
+  return cpu_has_fast_bf16() ? "on" : "off (fp32: this CPU has no AVX-512 for oneDNN's bf16 GEMM)";
+}
+
+CpuAutocastBf16::CpuAutocastBf16(bool enabled, bool only_if_fast)
     : was_enabled_(at::autocast::is_cpu_enabled()),
       previous_dtype_(static_cast<int>(at::autocast::get_autocast_cpu_dtype())) {
+  enabled = enabled && (!only_if_fast || cpu_has_fast_bf16());
   at::autocast::set_cpu_enabled(enabled);
   if (enabled) at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
 }

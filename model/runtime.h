@@ -33,9 +33,14 @@ class ScopedBlasThreads {
 // While alive on this thread: CPU autocast to bf16 (linear and matmul run on oneDNN's avx512_bf16 GEMM, norms,
 // softmax and the loss stay fp32). The fastest LoRA training setting measured here (docs/performance.md); weights,
 // LoRA parameters and gradients stay fp32. Restores the previous autocast state on destruction.
+// On a CPU without the AVX-512 subsets oneDNN's bf16 GEMM needs (avx512bw/vl/dq, what libtorch 1.13 checks
+// before it routes a bf16 matmul to oneDNN), libtorch falls back to a scalar bf16 loop about 40x slower than
+// fp32 (measured on an AVX2-only EPYC: 1 GFLOP/s vs 34, docs/performance.md "bf16 without AVX-512"); there the
+// guard leaves autocast off, so `bf16_autocast: true` configs train in fp32 instead of crawling.
 class CpuAutocastBf16 {
  public:
-  explicit CpuAutocastBf16(bool enabled = true);
+  // only_if_fast = false turns autocast on even where it is slow (tests of the bf16 numerics on tiny shapes).
+  explicit CpuAutocastBf16(bool enabled = true, bool only_if_fast = true);
   ~CpuAutocastBf16();
   CpuAutocastBf16(const CpuAutocastBf16&) = delete;
   CpuAutocastBf16& operator=(const CpuAutocastBf16&) = delete;
@@ -44,5 +49,11 @@ class CpuAutocastBf16 {
   bool was_enabled_;
   int previous_dtype_;
 };
+
+// Whether this CPU runs bf16 GEMMs on oneDNN (see CpuAutocastBf16); RUSS_BF16=0 / 1 overrides the check.
+bool cpu_has_fast_bf16();
+// "on" when bf16 autocast is asked for and fast here, "off (fp32: no AVX-512 for oneDNN bf16)" when asked for
+// but not fast, "off" when not asked for: the line trainers log and save with their metrics.
+std::string bf16_autocast_description(bool requested);
 
 }  // namespace russ::model

@@ -2,6 +2,7 @@
 #include "trainer/ppo.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -503,6 +504,8 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
   AdaptiveKlController kl_ctl{st.kl_coef, cfg.kl_target, cfg.kl_horizon};
   std::vector<size_t> order = epoch_order(contexts.size(), cfg.seed, st.epoch);
   MetricsLog metrics(opt.out_dir + "/metrics.jsonl", st.step);
+  if (cfg.bf16_autocast && !model::cpu_has_fast_bf16())
+    std::fprintf(stderr, "ppo: bf16_autocast %s\n", model::bf16_autocast_description(true).c_str());
   ProgressBar bar("ppo", cfg.max_steps);
   double gen_tokens = 0, rollout_s = 0;
   const int first_step = st.step;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -251,6 +252,8 @@ TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
   const bool main_rank = group.is_main();
   make_dirs(opt.out_dir);
   if (main_rank) write_file_atomic(opt.out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
+  if (main_rank && cfg.bf16_autocast && !model::cpu_has_fast_bf16())
+    std::fprintf(stderr, "sft: bf16_autocast %s\n", model::bf16_autocast_description(true).c_str());
   torch::manual_seed(cfg.seed);
 
   // Model and data.

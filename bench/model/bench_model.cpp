@@ -41,8 +41,31 @@ double peak_rss_mib() {
 
 torch::ScalarType g_dtype = torch::kFloat32;  // --dtype: weights and activations of the decode benchmarks
 
+bool g_smollm2 = false;     // --shape smollm2: SmolLM2-135M's shape (30 layers, hidden 576, vocab 49,152)
+int64_t g_batch_train = 8, g_seq = 256;
+double g_loss_fraction = 1.0;  // --loss-fraction: logits and loss on this share of positions (SFT: assistant tokens)
+
+ModelConfig bench_config() {
+  ModelConfig c;
+  if (g_smollm2) {
+    c.model_type = "llama";
+    c.vocab_size = 49152;
+    c.hidden_size = 576;
+    c.intermediate_size = 1536;
+    c.num_hidden_layers = 30;
+    c.num_attention_heads = 9;
+    c.num_key_value_heads = 3;
+    c.head_dim = 64;
+    c.qk_norm = false;
+    c.rope_theta = 100000.0;
+    c.rms_norm_eps = 1e-5;
+    c.max_position_embeddings = 8192;
+  }
+  return c;
+}
+
 CausalLM default_model() {
-  CausalLM m(ModelConfig{}, g_dtype);
+  CausalLM m(bench_config(), g_dtype);
   m->init_weights(1);
   return m;
 }
@@ -55,18 +78,22 @@ double bench_train(int steps, bool autocast_bf16) {
   m->add_lora(lc);
   m->train();
   torch::optim::AdamW opt(m->lora_parameters(), torch::optim::AdamWOptions(1e-3));
-  const int64_t B = 8, L = 256, V = m->config().vocab_size;
+  const int64_t B = g_batch_train, L = g_seq, V = m->config().vocab_size;
   const torch::Tensor ids = torch::randint(0, V, {B, L + 1}, torch::kInt64);
   const torch::Tensor x = ids.narrow(1, 0, L), y = ids.narrow(1, 1, L);
+  // The positions whose logits are taken: every k-th one (the loss fraction), as SFT takes the assistant tokens.
+  const int64_t every = std::max<int64_t>(1, static_cast<int64_t>(1.0 / g_loss_fraction + 0.5));
+  const torch::Tensor sel = torch::arange(0, B * L, every, torch::kInt64);
   CpuAutocastBf16 autocast(autocast_bf16);  // linear/matmul in bf16 (oneDNN, avx512_bf16), norms/softmax/loss fp32
   auto step = [&] {
     opt.zero_grad();
-    const torch::Tensor logits = m->forward(x);
-    const torch::Tensor loss = torch::nn::functional::cross_entropy(logits.reshape({-1, V}), y.reshape({-1}));
+    const torch::Tensor h = m->hidden_states(x, torch::Tensor());
+    const torch::Tensor logits = m->logits(h.reshape({-1, h.size(-1)}).index_select(0, sel)).to(torch::kFloat32);
+    const torch::Tensor loss = torch::nn::functional::cross_entropy(logits, y.reshape({-1}).index_select(0, sel));
     loss.backward();
     opt.step();
   };
-  for (int i = 0; i < 2; ++i) step();  // warm-up
+  for (int i = 0; i < (g_smollm2 ? 1 : 2); ++i) step();  // warm-up
   const auto t0 = Clock::now();
   const double c0 = cpu_seconds();
   for (int i = 0; i < steps; ++i) step();
@@ -138,6 +165,10 @@ int main(int argc, char** argv) {
     else if (k == "--dtype") g_dtype = dtype_from_name(v);
     else if (k == "--batch") batch = std::stoi(v);
     else if (k == "--new") new_tokens = std::stoi(v);
+    else if (k == "--shape") g_smollm2 = v == "smollm2";
+    else if (k == "--train-batch") g_batch_train = std::stoi(v);
+    else if (k == "--seq") g_seq = std::stoi(v);
+    else if (k == "--loss-fraction") g_loss_fraction = std::stod(v);
     else {
       std::fprintf(stderr, "unknown option %s\n", k.c_str());
       return 2;
@@ -149,8 +180,10 @@ int main(int argc, char** argv) {
   if (mode == "train") {
     const double tps = bench_train(steps, autocast_bf16);
     std::printf("{\"bench\": \"train_lora_r16\", \"tokens_per_s\": %.0f, \"tokens_per_cpu_s\": %.0f, \"precision\": \"%s\", \"runtime\": \"%s\", "
-                "\"allocator\": \"%s\", \"peak_rss_mib\": %.0f}\n", tps, steps * 2048 / g_cpu_s, autocast_bf16 ? "autocast-bf16" : "fp32",
-                runtime.c_str(), alloc.c_str(), peak_rss_mib());
+                "\"allocator\": \"%s\", \"shape\": \"%s\", \"batch\": %lld, \"seq\": %lld, \"loss_fraction\": %.2f, \"peak_rss_mib\": %.0f}\n", tps,
+                steps * g_batch_train * g_seq / g_cpu_s, autocast_bf16 ? "autocast-bf16" : "fp32",
+                runtime.c_str(), alloc.c_str(), g_smollm2 ? "smollm2" : "default", (long long)g_batch_train, (long long)g_seq,
+                g_loss_fraction, peak_rss_mib());
   } else if (mode == "decode") {
     const double tps = bench_decode(batch, new_tokens);
     std::printf("{\"bench\": \"decode\", \"batch\": %d, \"new_tokens\": %d, \"tokens_per_s\": %.0f, \"tokens_per_cpu_s\": %.0f, \"dtype\": \"%s\", "

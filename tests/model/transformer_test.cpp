@@ -310,6 +310,19 @@ TEST(Transformer, Bf16ModelRunsAndStaysCloseToFp32) {
   EXPECT_LE(max_abs(a, b), 0.1);
 }
 
+TEST(Lora, Bf16AutocastIsOnlyTakenWhereTheCpuRunsItFast) {
+  CausalLM m = random_model(tiny_config("qwen3"), 6, 0.05);
+  const torch::Tensor ids = torch::randint(0, 128, {1, 4}, torch::kInt64);
+  {
+    CpuAutocastBf16 autocast(true);
+    EXPECT_EQ(at::autocast::is_cpu_enabled(), cpu_has_fast_bf16());
+    EXPECT_EQ(m->forward(ids).scalar_type(), cpu_has_fast_bf16() ? torch::kBFloat16 : torch::kFloat32);
+  }
+  EXPECT_FALSE(at::autocast::is_cpu_enabled());
+  EXPECT_EQ(bf16_autocast_description(false), "off");
+  EXPECT_EQ(bf16_autocast_description(true).rfind(cpu_has_fast_bf16() ? "on" : "off (fp32", 0), 0u);
+}
+
 TEST(Lora, Bf16AutocastGradientsFollowTheFp32Ones) {
   CausalLM m = random_model(tiny_config("qwen3"), 6, 0.05);
   m->add_lora({8, 16.0});
@@ -317,7 +330,7 @@ TEST(Lora, Bf16AutocastGradientsFollowTheFp32Ones) {
   const torch::Tensor ids = torch::randint(0, 128, {2, 16}, torch::kInt64);
   auto grads = [&](bool bf16) {
     for (auto& p : m->lora_parameters()) p.mutable_grad() = torch::Tensor();
-    CpuAutocastBf16 autocast(bf16);
+    CpuAutocastBf16 autocast(bf16, /*only_if_fast=*/false);
     const torch::Tensor logits = m->forward(ids);
     if (bf16) EXPECT_EQ(logits.scalar_type(), torch::kBFloat16);
     torch::nn::functional::cross_entropy(logits.reshape({-1, 128}).to(torch::kFloat32), ids.reshape({-1})).backward();
