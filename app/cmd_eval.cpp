@@ -1,5 +1,6 @@
 // russ eval | russ report — thin front ends over eval/evaluate.h (metrics, outputs) and eval/model_policy.h.
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "app/commands.h"
@@ -7,6 +8,7 @@
 #include "common/files.h"
 #include "common/text.h"
 #include "eval/copy_probe.h"
+#include "eval/endpoint_policy.h"
 #include "eval/evaluate.h"
 #include "eval/model_policy.h"
 #include "model/runtime.h"
@@ -38,10 +40,17 @@ void register_eval(CLI::App& app) {
   static bool expert = false, unconstrained = false, any_key_order = false, values_across_steps = false;
   static int max_new_tokens = ModelPolicyOptions{}.max_new_tokens;
   static ChatTemplateConfig eval_template;
+  static std::string endpoint, api_key_env = "OPENAI_API_KEY";
+  static OpenAIClientConfig endpoint_client;
   static int max_think_chars = ModelPolicyOptions{}.max_think_chars;
   static std::string context_enums = "default";
   static EvalOptions opt;
-  e->add_option("--model", model_dir, "HF model directory with tokenizer.model (e.g. runs/sft/model)");
+  e->add_option("--model", model_dir, "HF model directory, .gguf file or run model (e.g. runs/sft/model); with --endpoint: the served model's name");
+  e->add_option("--endpoint", endpoint, "Evaluate the model an OpenAI-compatible server serves (vLLM, llama.cpp server, russ serve): its base URL, e.g. http://127.0.0.1:8000/v1")
+      ->excludes("--bundle")->excludes("--expert")->excludes("--adapter");
+  e->add_option("--api-key-env", api_key_env, "--endpoint: environment variable holding the API key (unset or empty: no key)");
+  e->add_option("--concurrency", endpoint_client.concurrency, "--endpoint: requests in flight at once")->check(CLI::Range(1, 256));
+  e->add_option("--timeout-s", endpoint_client.timeout_s, "--endpoint: per-request timeout in seconds (retried 3 times with backoff)")->check(CLI::Range(1.0, 3600.0));
   e->add_option("--bundle", bundle_dir, "Evaluate a bundle (russ export) as `russ run` runs it: its model, chat template, handbook and the run's eval limits")
       ->excludes("--model");
   static CLI::Option* format_opt = e->add_option("--chat-format", eval_template.chat_format, "--model: whose chat template frames the prompt (must match the training data): russ (default) | smollm2 | qwen3")
@@ -96,8 +105,22 @@ void register_eval(CLI::App& app) {
            "use default, names, none or argument names such as organ,start,end");
     std::unique_ptr<rt::Policy> policy;
     ModelPolicy* model = nullptr;
+    EndpointPolicy* served = nullptr;
     if (expert) {
       policy = std::make_unique<rt::ExpertPolicy>();
+    } else if (!endpoint.empty()) {
+      if (model_dir.empty()) throw CLI::RequiredError("--model NAME (the served model) with --endpoint");
+      EndpointPolicyOptions eo;
+      eo.client = endpoint_client;
+      eo.client.base_url = endpoint;
+      eo.client.model = model_dir;
+      eo.client.max_tokens = max_new_tokens;
+      const char* key = std::getenv(api_key_env.c_str());
+      eo.client.api_key = key ? key : "";
+      eo.chat_template = mo.chat_template;
+      auto p = std::make_unique<EndpointPolicy>(hb.catalog.openai_tools(), eo);
+      served = p.get();
+      policy = std::move(p);
     } else {
       if (model_dir.empty()) throw CLI::RequiredError("--model, --bundle or --expert");
       mo.constrained = !unconstrained;
@@ -120,6 +143,7 @@ void register_eval(CLI::App& app) {
                                   {"max_new_tokens", max_new_tokens}, {"max_think_chars", max_think_chars}, {"batch_size", opt.batch_size}, {"closed_loop", opt.closed_loop}, {"workers", opt.workers}};
     if (model) extra["context_enum_keys"] = mo.context_enum_keys, extra["sorted_keys"] = mo.sorted_keys, extra["one_step_values"] = mo.one_step_values;
     if (model) extra["generation"] = model->generation_stats();
+    if (served) extra["endpoint"] = {{"url", endpoint}, {"model", model_dir}, {"requests", served->stats()}};
     write_eval_outputs(run, out, metrics, extra);
     std::cout << run.summary.markdown();
     if (model)

@@ -16,6 +16,7 @@
 #include <cstring>
 #include <mutex>
 #include <set>
+#include <thread>
 
 #include "common/error.h"
 #include "common/json_util.h"
@@ -242,6 +243,7 @@ struct OpenAIServer::Impl {
   const ToolCatalog& catalog;
   ServerOptions opt;
   GuardedServer svr;
+  std::atomic<bool> stop_requested{false}, in_serve{false};  // stop() before listen() must not be lost
   TicketLock engine_mu;
   mutable std::mutex stats_mu;
   std::vector<double> latencies;
@@ -561,12 +563,22 @@ int OpenAIServer::bind() {
 }
 
 void OpenAIServer::serve() {
-  if (impl_->port < 0) bind();
-  impl_->svr.listen_after_bind();
+  Impl& I = *impl_;
+  if (I.port < 0) bind();
+  I.in_serve = true;
+  if (!I.stop_requested) I.svr.listen_after_bind();
+  I.in_serve = false;
 }
 
+// httplib's stop() does nothing until listen() has started, so a stop() that races a starting serve() waits
+// (bounded) for the server to run, and one before serve() makes serve() return at once.
 void OpenAIServer::stop() {
-  if (impl_->svr.is_running()) impl_->svr.stop();
+  Impl& I = *impl_;
+  I.stop_requested = true;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (I.in_serve && !I.svr.is_running() && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  if (I.svr.is_running()) I.svr.stop();
 }
 
 std::pair<int, json> OpenAIServer::chat(const std::string& body) { return impl_->chat(body, nullptr); }

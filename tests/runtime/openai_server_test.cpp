@@ -341,3 +341,18 @@ TEST(ServerHostile, AValidRequestIsAnsweredWithinASecondWhileFiftyHostileConnect
   hostile.clear();
   EXPECT_EQ(ask(s.port, valid_request().dump()).first, 200);  // still up afterwards
 }
+
+TEST(ServerHostile, AStopBeforeServeStartsListeningIsNotLost) {
+  CannedEngine engine;
+  for (int round = 0; round < 20; ++round) {  // stop() racing a starting serve(), and stop() before serve()
+    ServerOptions opt;
+    opt.port = 0;
+    OpenAIServer server(engine, catalog(), opt);
+    server.bind();
+    if (round % 2) server.stop();
+    std::thread t([&] { server.serve(); });
+    server.stop();
+    t.join();  // hangs if either stop() was lost
+  }
+  SUCCEED();
+}
