@@ -1,17 +1,31 @@
 // Hugging Face config.json <-> ModelConfig for Qwen3 and Llama (both key spellings of transformers 4.x and 5.x).
 #include "model/model_config.h"
 
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
 #include "common/error.h"
 #include "common/source_map.h"
 
 namespace russ::model {
 namespace {
 
+// The largest model validate_model_config accepts (parameters): far beyond any CPU, a bound for hostile files.
+constexpr double kMaxModelParameters = 1e12;
+
 template <class T>
 T get_or(const nlohmann::json& j, const char* key, T fallback, const std::string& where) {
   if (!j.contains(key) || j[key].is_null()) return fallback;
+  const nlohmann::json& v = j[key];
+  if constexpr (std::is_same_v<T, int64_t>) {  // no silent truncation of 30.5 or wrap of 2^64 - 1
+    if (!v.is_number_integer() ||
+        (v.is_number_unsigned() && v.get<uint64_t>() > static_cast<uint64_t>(std::numeric_limits<int64_t>::max())))
+      fail(Location{where, 0, 0, std::string("/") + key}, std::string("config key '") + key + "' must be an integer within 64 bits",
+           "compare it with a config.json written by transformers");
+  }
   try {
-    return j[key].get<T>();
+    return v.get<T>();
   } catch (const nlohmann::json::exception&) {
     fail(Location{where, 0, 0, std::string("/") + key}, std::string("config key '") + key + "' has the wrong type",
          "compare it with a config.json written by transformers");
@@ -89,7 +103,11 @@ ModelConfig parse_model_config(const nlohmann::json& j, const std::string& where
   c.torch_dtype = get_or<std::string>(j, "dtype", get_or<std::string>(j, "torch_dtype", "float32", where), where);
   auto id_or = [&](const char* key) -> int64_t {
     if (!j.contains(key) || j[key].is_null()) return -1;
-    if (j[key].is_array()) return j[key].empty() ? -1 : j[key][0].get<int64_t>();
+    if (j[key].is_array()) {
+      if (j[key].empty()) return -1;
+      const nlohmann::json first = {{key, j[key][0]}};
+      return get_or<int64_t>(first, key, -1, where);
+    }
     return get_or<int64_t>(j, key, -1, where);
   };
   c.bos_token_id = id_or("bos_token_id");
@@ -112,6 +130,36 @@ void validate_model_config(const ModelConfig& c, const std::string& where) {
   positive(c.num_attention_heads, "num_attention_heads");
   positive(c.num_key_value_heads, "num_key_value_heads");
   positive(c.head_dim, "head_dim");
+  // Bounds before anything is allocated: each dimension within what any released checkpoint uses, many times
+  // over, so that products below cannot overflow and a hostile config.json cannot ask for exabytes.
+  auto at_most = [&](int64_t v, int64_t limit, const char* key) {
+    if (v > limit)
+      fail(Location{where, 0, 0, std::string("/") + key},
+           std::string("'") + key + "' = " + std::to_string(v) + " is beyond " + std::to_string(limit), "check config.json");
+  };
+  at_most(c.vocab_size, int64_t{1} << 24, "vocab_size");
+  at_most(c.hidden_size, int64_t{1} << 17, "hidden_size");
+  at_most(c.intermediate_size, int64_t{1} << 19, "intermediate_size");
+  at_most(c.num_hidden_layers, 1024, "num_hidden_layers");
+  at_most(c.num_attention_heads, 1024, "num_attention_heads");
+  at_most(c.num_key_value_heads, 1024, "num_key_value_heads");
+  at_most(c.head_dim, 4096, "head_dim");
+  at_most(c.max_position_embeddings, int64_t{1} << 24, "max_position_embeddings");
+  if (c.max_position_embeddings <= 0)
+    fail(Location{where, 0, 0, "/max_position_embeddings"}, "'max_position_embeddings' must be a positive integer");
+  const double params = static_cast<double>(c.vocab_size) * static_cast<double>(c.hidden_size) * (c.tie_word_embeddings ? 1 : 2) +
+                        static_cast<double>(c.num_hidden_layers) *
+                            (static_cast<double>(c.hidden_size) * static_cast<double>(2 * c.q_dim() + 2 * c.kv_dim()) +
+                             3.0 * static_cast<double>(c.hidden_size) * static_cast<double>(c.intermediate_size));
+  if (params > kMaxModelParameters)
+    fail(Location{where}, "the config describes " + std::to_string(static_cast<int64_t>(params / 1e9)) +
+                              " billion parameters, beyond russ's limit of " +
+                              std::to_string(static_cast<int64_t>(kMaxModelParameters / 1e9)) + " billion",
+         "check the dimensions in config.json");
+  if (!std::isfinite(c.rope_theta) || c.rope_theta <= 0)
+    fail(Location{where, 0, 0, "/rope_theta"}, "'rope_theta' must be a finite number > 0");
+  if (!std::isfinite(c.rms_norm_eps) || c.rms_norm_eps <= 0 || c.rms_norm_eps >= 1)
+    fail(Location{where, 0, 0, "/rms_norm_eps"}, "'rms_norm_eps' must be in (0, 1)");
   if (c.head_dim % 2 != 0) fail(Location{where, 0, 0, "/head_dim"}, "head_dim must be even for RoPE");
   if (c.model_type == "llama" && (c.hidden_size % c.num_attention_heads != 0 || c.head_dim != c.hidden_size / c.num_attention_heads))
     fail(Location{where, 0, 0, "/head_dim"},

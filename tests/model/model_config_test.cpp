@@ -57,3 +57,38 @@ TEST(ModelConfig, PartialRotaryIsRefusedAndDtypeWinsOverTorchDtype) {
   j["torch_dtype"] = "float32";
   EXPECT_EQ(parse_model_config(j, "config.json").torch_dtype, "bfloat16");
 }
+
+// Issue 22: a hostile config.json is refused with the field named before anything is allocated.
+TEST(ModelConfig, HostileDimensionsAndConstantsAreRefusedNamingTheField) {
+  auto pointer_of = [](const json& j) -> std::string {
+    try {
+      parse_model_config(j, "config.json");
+    } catch (const russ::Error& e) {
+      return e.where().pointer.empty() ? std::string("(whole file)") : e.where().pointer;
+    }
+    return "";
+  };
+  const std::vector<std::pair<std::pair<std::string, json>, std::string>> cases = {
+      {{"num_hidden_layers", 1000000}, "/num_hidden_layers"},
+      {{"num_hidden_layers", 30.5}, "/num_hidden_layers"},            // no silent truncation
+      {{"vocab_size", 18446744073709551615ull}, "/vocab_size"},      // no wrap to -1
+      {{"hidden_size", 1e30}, "/hidden_size"},
+      {{"max_position_embeddings", 0}, "/max_position_embeddings"},
+      {{"rope_theta", -1.0}, "/rope_theta"},
+      {{"rms_norm_eps", 0.0}, "/rms_norm_eps"},
+      {{"rms_norm_eps", 5.0}, "/rms_norm_eps"},
+      {{"eos_token_id", json::array({"two"})}, "/eos_token_id"},
+  };
+  for (const auto& [kv, pointer] : cases) {
+    json j = base("llama");
+    j[kv.first] = kv.second;
+    EXPECT_EQ(pointer_of(j), pointer) << kv.first << " = " << kv.second.dump();
+  }
+  json big = base("llama");  // each dimension in range, their product a few trillion parameters
+  big["hidden_size"] = 65536;
+  big["num_attention_heads"] = 512;
+  big["intermediate_size"] = 262144;
+  big["num_hidden_layers"] = 1000;
+  EXPECT_EQ(pointer_of(big), "(whole file)");
+  EXPECT_EQ(pointer_of(base("llama")), "") << "the ordinary config still parses";
+}

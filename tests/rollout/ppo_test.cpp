@@ -522,7 +522,7 @@ TEST(PpoConfig, UnknownKeysAndContradictionsAreRejected) {
 }
 
 TEST(PpoConfig, TheShippedConfigsParse) {
-  for (const char* name : {"ppo.json", "ppo_quick.json"}) {
+  for (const char* name : {"ppo.json", "ppo_quick.json", "ppo_smollm2.json"}) {
     const std::string path = std::string(RUSS_SOURCE_DIR) + "/configs/" + name;
     EXPECT_NO_THROW(load_ppo_config(path)) << path;
   }

@@ -215,11 +215,15 @@ TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const std::string configs = std::string(RUSS_TEST_DATA) + "/../../configs";
   // The embedded default is fully fine-tuned (configs/sft.json, docs/notes/issue-6.md); LoRA r16 stays configured.
   for (const auto& [f, lora] : std::vector<std::pair<std::string, bool>>{
-           {"sft.json", false}, {"quick_sft.json", false}, {"sft_short.json", true}}) {
+           {"sft.json", false}, {"quick_sft.json", false}, {"sft_short.json", true}, {"sft_smollm2.json", true}}) {
     const SftConfig c = load_sft_config(configs + "/" + f);
     EXPECT_EQ(c.use_lora, lora) << f;
     EXPECT_EQ(c.lora.r, 16) << f;
   }
+  // The pretrained pipeline: SmolLM2's chat template on the GGUF base, as its dataset config renders the traces.
+  const SftConfig smol = load_sft_config(configs + "/sft_smollm2.json");
+  EXPECT_EQ(smol.chat_template.chat_format, "smollm2");
+  EXPECT_NE(smol.base_model.find(".gguf"), std::string::npos);
   const BaseConfig b = load_config<BaseConfig>(configs + "/base.json");
   EXPECT_GT(b.train_episodes, 0);
   EXPECT_FALSE(b.train.contains("use_lora"));
