@@ -46,8 +46,6 @@ void register_eval(CLI::App& app) {
   static std::string context_enums = "default";
   static EvalOptions opt;
   e->add_option("--model", model_dir, "HF model directory, .gguf file or run model (e.g. runs/sft/model); with --endpoint: the served model's name");
-  e->add_option("--endpoint", endpoint, "Evaluate the model an OpenAI-compatible server serves (vLLM, llama.cpp server, russ serve): its base URL, e.g. http://127.0.0.1:8000/v1")
-      ->excludes("--bundle")->excludes("--expert")->excludes("--adapter");
   e->add_option("--api-key-env", api_key_env, "--endpoint: environment variable holding the API key (unset or empty: no key)");
   e->add_option("--concurrency", endpoint_client.concurrency, "--endpoint: requests in flight at once")->check(CLI::Range(1, 256));
   e->add_option("--timeout-s", endpoint_client.timeout_s, "--endpoint: per-request timeout in seconds (retried 3 times with backoff)")->check(CLI::Range(1.0, 3600.0));
@@ -59,6 +57,8 @@ void register_eval(CLI::App& app) {
   static CLI::Option* history_opt = e->add_option("--max-history-turns", eval_template.max_history_turns, "--model: history turns shown (0 = all)")->check(CLI::Range(0, 1000));
   e->add_flag("--expert", expert, "Evaluate the expert policy instead (the grader's self-test)");
   e->add_option("--adapter", adapter, "PEFT adapter directory on top of --model");
+  e->add_option("--endpoint", endpoint, "Evaluate the model an OpenAI-compatible server serves (vLLM, llama.cpp server, russ serve): its base URL, e.g. http://127.0.0.1:8000/v1")
+      ->excludes("--bundle")->excludes("--expert")->excludes("--adapter");
   e->add_option("--split", opt.split, "heldout | train | all")->check(CLI::IsMember({"heldout", "train", "all"}));
   e->add_option("--guideline", opt.guidelines, "Only these guideline ids (repeatable)");
   e->add_option("--step-seeds", opt.step_seeds, "Expert episodes per guideline for step-wise accuracy");

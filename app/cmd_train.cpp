@@ -6,6 +6,7 @@
 #include "common/config.h"
 #include "trainer/base.h"
 #include "trainer/ppo.h"
+#include "trainer/run_files.h"
 #include "trainer/sft.h"
 
 namespace russ::app {
@@ -32,6 +33,7 @@ void register_train(CLI::App& app) {
   sft->add_option("--config", config, "SFT config JSON")->check(CLI::ExistingFile);
   sft->add_option("--out", out, "Run directory (metrics.jsonl, checkpoints/, adapter/, model/)");
   sft->add_flag("--resume", opt.resume, "Continue from the newest checkpoint in --out");
+  sft->add_flag("--force", opt.force, "Start over in an --out that holds a run (its checkpoints deleted), or --resume under a changed config");
   sft->add_option("--stop-after", opt.stop_after_step, "Stop after this optimiser step (as a killed run would)");
   sft->add_flag("--dump-config", dump, "Print the resolved config and exit");
   sft->callback([] {
@@ -51,10 +53,15 @@ void register_train(CLI::App& app) {
   base->add_option("--config", base_config, "Base config JSON")->check(CLI::ExistingFile);
   base->add_option("--out", base_out, "Run directory (corpus, tokenizer.model, metrics.jsonl, model/)")->required();
   base->add_flag("--resume", base_opt.resume, "Continue training from the newest checkpoint in --out (corpus kept)");
+  base->add_flag("--force", base_opt.force, "Start over in an --out that holds a run (its corpus rebuilt, checkpoints deleted)");
   base->add_option("--stop-after", base_opt.stop_after_step, "Stop after this optimiser step");
   base->callback([] {
     const trainer::BaseConfig cfg = load_config<trainer::BaseConfig>(base_config);
     base_opt.out_dir = base_out;
+    if (!base_opt.resume) {  // before prepare_base rewrites the corpus
+      trainer::guard_run_dir(base_out, nlohmann::json::object(), false, base_opt.force, {});
+      base_opt.force = true;
+    }
     const trainer::SftConfig sft = base_opt.resume ? trainer::load_sft_config(base_out + "/sft.json")
                                                    : trainer::prepare_base(cfg, handbook_dir(), base_out);
     std::printf("base corpus: %d + %d synthetic episodes, tokenizer %s\n", cfg.train_episodes, cfg.val_episodes,
@@ -69,6 +76,7 @@ void register_train(CLI::App& app) {
   ppo->add_option("--config", ppo_config, "PPO config JSON")->check(CLI::ExistingFile);
   ppo->add_option("--out", ppo_out, "Run directory (metrics.jsonl, checkpoints/, adapter/, model/, value_head.safetensors)");
   ppo->add_flag("--resume", ppo_opt.resume, "Continue from the newest checkpoint in --out");
+  ppo->add_flag("--force", ppo_opt.force, "Start over in an --out that holds a run (its checkpoints deleted), or --resume under a changed config");
   ppo->add_option("--stop-after", ppo_opt.stop_after_step, "Stop after this PPO step (as a killed run would)");
   ppo->add_flag("--dump-config", ppo_dump, "Print the resolved config and exit");
   ppo->callback([] {

@@ -265,6 +265,7 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
     trainer::TrainOptions to;
     to.out_dir = out_dir;
     to.resume = has_checkpoint(to.out_dir) && file_exists(to.out_dir + "/sft.json");
+    to.force = !to.resume;  // a stage killed before its first checkpoint starts over
     const trainer::SftConfig sc = to.resume ? trainer::load_sft_config(to.out_dir + "/sft.json")
                                             : trainer::prepare_base(bc, opt.handbook_dir, to.out_dir);
     const trainer::TrainResult r = trainer::train_sft(sc, to);
@@ -303,6 +304,7 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
     trainer::TrainOptions to;
     to.out_dir = sft_dir;
     to.resume = has_checkpoint(sft_dir);
+    to.force = !to.resume;
     const trainer::TrainResult r = trainer::train_sft(sft, to);
     return json{{"steps", r.steps}, {"last_loss", r.last_loss}, {"val_loss", r.val_loss}, {"tokens_per_s", r.tokens_per_s}};
   });
@@ -319,6 +321,7 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
       po.out_dir = ppo_dir;
       po.handbook_dir = opt.handbook_dir;
       po.resume = has_checkpoint(ppo_dir);
+      po.force = !po.resume;
       const trainer::PpoResult r = trainer::train_ppo(pc, po);
       json scores = r.scores;
       return json{{"steps", r.steps}, {"scores", scores}, {"eval_score", r.eval_score},

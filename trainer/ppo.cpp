@@ -462,6 +462,8 @@ json update_direction(Policy& p, const std::vector<Sample>& samples, const Exper
 
 PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
   if (opt.out_dir.empty()) fail("train_ppo needs an output directory");
+  guard_run_dir(opt.out_dir, to_json(cfg), opt.resume, opt.force,
+                {"max_steps", "log_every", "eval_every", "checkpoint_every", "keep_checkpoints"});
   make_dirs(opt.out_dir);
   write_file_atomic(opt.out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
   const auto t0 = std::chrono::steady_clock::now();

@@ -33,6 +33,7 @@ struct PpoOptions {
   std::string out_dir;
   std::string handbook_dir;  // used when the config's handbook is ""
   bool resume = false;       // continue from the newest checkpoint in out_dir/checkpoints (error if none)
+  bool force = false;        // as TrainOptions::force (trainer/sft.h)
   int stop_after_step = 0;   // > 0: return right after this step as a killed run would
   bool save_final = true;    // write adapter/, model/ and value_head.safetensors at the end
   bool progress = true;

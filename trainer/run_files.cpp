@@ -36,6 +36,45 @@ void MetricsLog::write(const nlohmann::json& j) {
   out_.flush();
 }
 
+void guard_run_dir(const std::string& out_dir, const nlohmann::json& config, bool resume, bool force,
+                   const std::vector<std::string>& may_change) {
+  const std::string cfg_path = out_dir + "/config.json";
+  const fs::path ckpts = fs::path(out_dir) / "checkpoints";
+  std::error_code ec;
+  if (!resume) {
+    size_t n = 0;
+    if (fs::is_directory(ckpts, ec))
+      for (const auto& e : fs::directory_iterator(ckpts, ec)) n += e.is_directory() && e.path().filename().string().rfind("step-", 0) == 0;
+    if (!file_exists(cfg_path) && n == 0) return;
+    if (!force)
+      fail(Location{out_dir}, "already holds a run (" + std::string(file_exists(cfg_path) ? "config.json" : "no config.json") +
+                                  ", " + std::to_string(n) + " checkpoint" + (n == 1 ? "" : "s") + ")",
+           "pass --resume to continue it, --force to start over (its checkpoints are deleted), or another --out");
+    fs::remove_all(ckpts, ec);
+    return;
+  }
+  if (force || !file_exists(cfg_path)) return;
+  const nlohmann::json old = nlohmann::json::parse(read_file(cfg_path), nullptr, false);
+  if (old.is_discarded() || !old.is_object())
+    fail(Location{cfg_path}, "the run's saved config is not a JSON object", "pass --force to resume under the new config anyway");
+  std::vector<std::string> changed;
+  auto allowed = [&](const std::string& k) { return std::find(may_change.begin(), may_change.end(), k) != may_change.end(); };
+  for (const auto& [k, v] : config.items())
+    if (!allowed(k) && (!old.contains(k) || old[k] != v)) changed.push_back(k);
+  for (const auto& [k, v] : old.items())
+    if (!allowed(k) && !config.contains(k)) changed.push_back(k);
+  if (changed.empty()) return;
+  std::string what;
+  for (size_t i = 0; i < changed.size() && i < 6; ++i) {
+    const std::string& k = changed[i];
+    what += (i ? "; " : "") + k + ": " + text::clip(old.contains(k) ? old[k].dump() : "(absent)", 60) + " -> " +
+            text::clip(config.contains(k) ? config[k].dump() : "(absent)", 60);
+  }
+  if (changed.size() > 6) what += "; and " + std::to_string(changed.size() - 6) + " more";
+  fail(Location{cfg_path}, "the run was started with another config (" + what + ")",
+       "resume with the run's own config, or pass --force to continue under the new one");
+}
+
 std::vector<size_t> epoch_order(size_t n, uint64_t seed, int64_t epoch) {
   std::vector<size_t> order(n);
   for (size_t i = 0; i < n; ++i) order[i] = i;

@@ -25,6 +25,13 @@ class MetricsLog {
   std::ofstream out_;
 };
 
+// Nothing of an earlier run is lost or silently mixed (issue 22). Without resume: a directory that already holds
+// a run (config.json or checkpoints) is refused unless force, which removes its checkpoints and starts over.
+// With resume: the run's saved config.json must equal `config` except for the top-level keys in may_change
+// (e.g. max_steps, to train longer); a changed config is refused, naming the keys, unless force.
+void guard_run_dir(const std::string& out_dir, const nlohmann::json& config, bool resume, bool force,
+                   const std::vector<std::string>& may_change);
+
 // Epoch e of a data set of n items visits them in this permutation, fixed by (seed, e).
 std::vector<size_t> epoch_order(size_t n, uint64_t seed, int64_t epoch);
 

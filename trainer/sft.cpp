@@ -244,12 +244,16 @@ std::string latest_checkpoint(const std::string& run_dir) {
   return best;
 }
 
+// Keys a resumed run may change: how long it trains and how often it logs, validates and checkpoints.
+static const std::vector<std::string> kResumableKeys = {"max_steps", "log_every", "eval_every", "checkpoint_every", "keep_checkpoints"};
+
 TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
   if (opt.out_dir.empty()) fail("train_sft needs an output directory");
   // Data parallel (trainer/distributed.h): the ranks torchrun's variables describe (none: one process). Every
   // rank runs this same loop on the same global steps; rank 0 alone writes the run directory.
   ProcessGroup group(dist_env_from_environment());
   const bool main_rank = group.is_main();
+  if (main_rank) guard_run_dir(opt.out_dir, to_json(cfg), opt.resume, opt.force, kResumableKeys);
   make_dirs(opt.out_dir);
   if (main_rank) write_file_atomic(opt.out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
   if (main_rank && cfg.bf16_autocast && !model::cpu_has_fast_bf16())

@@ -29,6 +29,9 @@ namespace russ::trainer {
 struct TrainOptions {
   std::string out_dir;
   bool resume = false;       // continue from the newest checkpoint in out_dir/checkpoints (error if none)
+  // Without resume: start over in a directory that holds a run (its checkpoints deleted); with resume: continue
+  // under a config that differs from the run's (guard_run_dir, trainer/run_files.h). Refused otherwise.
+  bool force = false;
   int stop_after_step = 0;   // > 0: return right after this step as a killed run would (tests, benchmarks)
   bool save_final = true;    // write adapter/ and model/ at the end
 };

@@ -501,6 +501,60 @@ TEST(Sft, ResumeWithoutCheckpointIsAnError) {
   EXPECT_THROW(train_sft(tiny_config(), o), Error);
 }
 
+// Issue 22: nothing of an earlier run is lost or silently mixed.
+TEST(Sft, ARunDirectoryIsNotOverwrittenWithoutForce) {
+  SftConfig c = tiny_config();
+  c.max_steps = 3;
+  c.eval_every = 0;
+  TrainOptions o;
+  o.out_dir = temp_dir("no_overwrite");
+  o.save_final = false;
+  train_sft(c, o);
+  const std::string first = read_file(o.out_dir + "/metrics.jsonl");
+  try {
+    train_sft(c, o);
+    FAIL() << "a second run over the first was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--resume"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_file(o.out_dir + "/metrics.jsonl"), first) << "the refused run must not touch the first";
+  EXPECT_FALSE(latest_checkpoint(o.out_dir).empty());
+  o.force = true;
+  c.max_steps = 1;
+  c.checkpoint_every = 0;
+  EXPECT_EQ(train_sft(c, o).steps, 1);
+  EXPECT_FALSE(fs::exists(o.out_dir + "/checkpoints/step-000003")) << "--force starts over: the old checkpoints are gone";
+}
+
+TEST(Sft, ResumingUnderAChangedConfigIsRefusedNamingTheKeyUnlessForced) {
+  SftConfig c = tiny_config();
+  c.eval_every = 0;
+  TrainOptions o;
+  o.out_dir = temp_dir("resume_changed");
+  o.save_final = false;
+  o.stop_after_step = 3;
+  train_sft(c, o);
+  o.stop_after_step = 0;
+  o.resume = true;
+  SftConfig changed = c;
+  changed.lr = c.lr * 2;
+  try {
+    train_sft(changed, o);
+    FAIL() << "a resume under another learning rate was accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("lr"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--force"), std::string::npos) << e.what();
+  }
+  SftConfig longer = c;  // training longer (and logging differently) is what resuming is for
+  longer.max_steps = c.max_steps + 1;
+  longer.log_every = 2;
+  o.stop_after_step = 4;
+  EXPECT_EQ(train_sft(longer, o).steps, 4);
+  o.stop_after_step = 5;
+  o.force = true;
+  EXPECT_EQ(train_sft(changed, o).steps, 5) << "--force resumes under the new config";
+}
+
 TEST(Sft, NonFiniteLossStopsWithAMessage) {
   SftConfig c = tiny_config();
   c.lr = 1e30;
