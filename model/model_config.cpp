@@ -135,7 +135,7 @@ void validate_model_config(const ModelConfig& c, const std::string& where) {
   auto at_most = [&](int64_t v, int64_t limit, const char* key) {
     if (v > limit)
       fail(Location{where, 0, 0, std::string("/") + key},
-           std::string("'") + key + "' = " + std::to_string(v) + " is beyond " + std::to_string(limit), "check config.json");
+           std::string("'") + key + "' = " + std::to_string(v) + " is beyond " + std::to_string(limit), "check the model's configuration");
   };
   at_most(c.vocab_size, int64_t{1} << 24, "vocab_size");
   at_most(c.hidden_size, int64_t{1} << 17, "hidden_size");

@@ -323,13 +323,19 @@ TEST(GgufModel, MetadataThatDisagreesWithTheTensorsIsRefusedBeforeAllocation) {
   // Rewrite block_count to a huge number: the tensor table has 2 layers, so the config is refused by name.
   std::string s = russ::read_file(dir + "/m.gguf");
   const size_t at = s.find("llama.block_count") + std::string("llama.block_count").size() + 4;
-  poke<uint32_t>(s, at, 1000000);
-  try {
-    const GgufFile f = GgufFile::parse(s.data(), s.size(), "lie.gguf");
-    gguf_model_config(f);
-    FAIL() << "accepted 1e6 layers with 2 in the file";
-  } catch (const russ::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("block_count is 1000000"), std::string::npos) << e.what();
+  for (const uint32_t lie : {1000u, 1000000u}) {  // within the config bound (the tensor table refuses it) and beyond
+    poke<uint32_t>(s, at, lie);
+    try {
+      const GgufFile f = GgufFile::parse(s.data(), s.size(), "lie.gguf");
+      gguf_model_config(f);
+      FAIL() << "accepted " << lie << " layers with 2 in the file";
+    } catch (const russ::Error& e) {
+      const std::string w = e.what();
+      EXPECT_TRUE(w.find("block_count is " + std::to_string(lie)) != std::string::npos ||
+                  w.find("'num_hidden_layers' = " + std::to_string(lie) + " is beyond") != std::string::npos)
+          << w;
+      EXPECT_NE(w.find("lie.gguf"), std::string::npos) << w;
+    }
   }
 }
 
