@@ -24,14 +24,23 @@ namespace {
 class MappedFile {
  public:
   explicit MappedFile(const std::string& path) : path_(path) {
-    fd_ = ::open(path.c_str(), O_RDONLY);
+    // O_NONBLOCK: a FIFO named model.safetensors must not block the open; only regular files are mapped.
+    fd_ = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
     if (fd_ < 0) fail(Location{path}, "cannot open file", "check that the path exists and is readable");
     struct stat st {};
-    if (::fstat(fd_, &st) != 0) fail(Location{path}, "cannot stat file");
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
+      ::close(fd_);
+      fd_ = -1;
+      fail(Location{path}, "not a regular file", "point to the model's safetensors file");
+    }
     size_ = static_cast<uint64_t>(st.st_size);
     if (size_ > 0) {
       void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
-      if (p == MAP_FAILED) fail(Location{path}, "cannot map file into memory");
+      if (p == MAP_FAILED) {
+        ::close(fd_);
+        fd_ = -1;
+        fail(Location{path}, "cannot map file into memory");
+      }
       data_ = static_cast<const char*>(p);
     }
   }

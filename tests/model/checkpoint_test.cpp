@@ -1,6 +1,8 @@
 // Checkpoints: HF model directories and PEFT adapters round-trip bit-exactly; wrong or damaged files are errors.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <filesystem>
 
 #include "common/error.h"
@@ -123,6 +125,17 @@ TEST(Checkpoint, TruncatedModelFileIsACleanError) {
   const std::string bytes = russ::read_file(dir + "/model.safetensors");
   russ::write_file_atomic(dir + "/model.safetensors", bytes.substr(0, bytes.size() - 100));
   EXPECT_NE(error_of([&] { load_pretrained(dir); }).find("truncated"), std::string::npos);
+}
+
+// Issue 22: a FIFO (or any non-regular file) named model.safetensors is refused at once instead of blocking
+// the open forever waiting for a writer.
+TEST(Checkpoint, AFifoInPlaceOfTheWeightsIsRefusedWithoutBlocking) {
+  const std::string dir = temp_dir("hf_fifo");
+  CausalLM m = random_model(tiny_config());
+  save_pretrained(m, dir);
+  std::filesystem::remove(dir + "/model.safetensors");
+  ASSERT_EQ(::mkfifo((dir + "/model.safetensors").c_str(), 0600), 0);
+  EXPECT_NE(error_of([&] { load_pretrained(dir); }).find("not a regular file"), std::string::npos);
 }
 
 TEST(Peft, AdapterRoundTripsWithPeftNamesAndShapes) {
