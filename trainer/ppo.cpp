@@ -499,9 +499,9 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
   State st;
   st.kl_coef = cfg.kl_coef;
   if (opt.resume) {
-    const std::string ckpt = latest_checkpoint(opt.out_dir);
-    if (ckpt.empty()) fail(Location{opt.out_dir}, "no checkpoint to resume from", "start the run without --resume");
-    st = restore_checkpoint(ckpt, policy, optim);
+    if (latest_checkpoint(opt.out_dir).empty())
+      fail(Location{opt.out_dir}, "no checkpoint to resume from", "start the run without --resume");
+    st = restore_newest_checkpoint(opt.out_dir, [&](const std::string& dir) { return restore_checkpoint(dir, policy, optim); });
   }
   AdaptiveKlController kl_ctl{st.kl_coef, cfg.kl_target, cfg.kl_horizon};
   std::vector<size_t> order = epoch_order(contexts.size(), cfg.seed, st.epoch);

@@ -2,6 +2,7 @@
 #include "trainer/run_files.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <random>
 #include <vector>
@@ -73,6 +74,37 @@ void guard_run_dir(const std::string& out_dir, const nlohmann::json& config, boo
   if (changed.size() > 6) what += "; and " + std::to_string(changed.size() - 6) + " more";
   fail(Location{cfg_path}, "the run was started with another config (" + what + ")",
        "resume with the run's own config, or pass --force to continue under the new one");
+}
+
+std::vector<std::string> checkpoints_newest_first(const std::string& run_dir) {
+  std::vector<std::string> out;
+  const fs::path root = fs::path(run_dir) / "checkpoints";
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) return out;
+  for (const auto& e : fs::directory_iterator(root, ec)) {
+    const std::string name = e.path().filename().string();
+    if (e.is_directory() && text::starts_with(name, "step-") && file_exists(e.path().string() + "/trainer_state.json"))
+      out.push_back(e.path().string());
+  }
+  std::sort(out.begin(), out.end(), [](const std::string& a, const std::string& b) {
+    return fs::path(a).filename().string() > fs::path(b).filename().string();
+  });
+  return out;
+}
+
+void set_aside_checkpoint(const std::string& dir, const std::string& why) {
+  const fs::path p(dir);
+  const fs::path to = p.parent_path() / ("corrupt-" + p.filename().string());
+  std::error_code ec;
+  fs::remove_all(to, ec);
+  fs::rename(p, to, ec);
+  std::fprintf(stderr, "resume: checkpoint %s cannot be restored (%s); set aside as %s, trying the previous one\n",
+               dir.c_str(), text::clip(why, 200).c_str(), to.string().c_str());
+}
+
+void fail_no_checkpoint(const std::string& run_dir, const std::string& last_error) {
+  fail(Location{run_dir}, "no checkpoint could be restored (last: " + text::clip(last_error, 200) + ")",
+       "start the run without --resume (with --force, since the directory holds a run)");
 }
 
 std::vector<size_t> epoch_order(size_t n, uint64_t seed, int64_t epoch) {

@@ -5,10 +5,13 @@
 
 #include <fstream>
 #include <cstdint>
+#include <exception>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "common/error.h"
 
 namespace at { class Tensor; }
 namespace torch::optim { class Optimizer; }
@@ -31,6 +34,33 @@ class MetricsLog {
 // (e.g. max_steps, to train longer); a changed config is refused, naming the keys, unless force.
 void guard_run_dir(const std::string& out_dir, const nlohmann::json& config, bool resume, bool force,
                    const std::vector<std::string>& may_change);
+
+// The step-N checkpoints of run_dir that carry their marker (trainer_state.json), newest first.
+std::vector<std::string> checkpoints_newest_first(const std::string& run_dir);
+// Moves an unreadable checkpoint out of the way (checkpoints/corrupt-step-N, kept for inspection) and says so
+// on stderr with the reason.
+void set_aside_checkpoint(const std::string& dir, const std::string& why);
+[[noreturn]] void fail_no_checkpoint(const std::string& run_dir, const std::string& last_error);
+
+// Resumes from the newest checkpoint that restores: `restore(dir)` on each, newest first; one that throws
+// while reading its files (truncated or damaged) is set aside and the previous one tried; russ::Error (e.g. a
+// checkpoint of another shape) propagates. Fails naming the run when none restores.
+template <class Restore>
+auto restore_newest_checkpoint(const std::string& run_dir, Restore&& restore) -> decltype(restore(std::string())) {
+  const std::vector<std::string> dirs = checkpoints_newest_first(run_dir);
+  std::string last_error = "no checkpoint";
+  for (const std::string& dir : dirs) {
+    try {
+      return restore(dir);
+    } catch (const Error&) {
+      throw;  // russ's own refusals (a checkpoint of another model shape) are not damage: nothing is set aside
+    } catch (const std::exception& e) {  // unreadable files: truncated tensors, broken JSON
+      last_error = e.what();
+      set_aside_checkpoint(dir, last_error);
+    }
+  }
+  fail_no_checkpoint(run_dir, last_error);
+}
 
 // Epoch e of a data set of n items visits them in this permutation, fixed by (seed, e).
 std::vector<size_t> epoch_order(size_t n, uint64_t seed, int64_t epoch);

@@ -276,9 +276,9 @@ TrainResult train_sft(const SftConfig& cfg, const TrainOptions& opt) {
   torch::optim::AdamW optim = make_optimizer(cfg, params);
   TrainerState st;
   if (opt.resume) {
-    const std::string ckpt = latest_checkpoint(opt.out_dir);
-    if (ckpt.empty()) fail(Location{opt.out_dir}, "no checkpoint to resume from", "start the run without --resume");
-    st = restore_checkpoint(ckpt, params, optim);
+    if (latest_checkpoint(opt.out_dir).empty())
+      fail(Location{opt.out_dir}, "no checkpoint to resume from", "start the run without --resume");
+    st = restore_newest_checkpoint(opt.out_dir, [&](const std::string& dir) { return restore_checkpoint(dir, params, optim); });
   }
   if (group.broadcast_from_main(st.step) != st.step)
     fail(Location{opt.out_dir}, "rank " + std::to_string(group.rank()) + " resumed at step " + std::to_string(st.step) +

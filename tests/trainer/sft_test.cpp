@@ -555,6 +555,28 @@ TEST(Sft, ResumingUnderAChangedConfigIsRefusedNamingTheKeyUnlessForced) {
   EXPECT_EQ(train_sft(changed, o).steps, 5) << "--force resumes under the new config";
 }
 
+TEST(Sft, ADamagedNewestCheckpointIsSetAsideAndThePreviousOneResumed) {
+  SftConfig c = tiny_config();
+  c.eval_every = 0;
+  TrainOptions o;
+  o.out_dir = temp_dir("corrupt_ckpt");
+  o.save_final = false;
+  o.stop_after_step = 6;  // checkpoints at steps 3 and 6
+  train_sft(c, o);
+  const std::string newest = o.out_dir + "/checkpoints/step-000006";
+  ASSERT_TRUE(fs::exists(newest + "/trainable.pt"));
+  const std::string bytes = read_file(newest + "/trainable.pt");
+  write_file_atomic(newest + "/trainable.pt", bytes.substr(0, bytes.size() / 2));  // a torn write
+  o.stop_after_step = 0;
+  o.resume = true;
+  const TrainResult r = train_sft(c, o);
+  EXPECT_EQ(r.steps, 6) << "resumed at step 3 and trained steps 4-6 again";
+  EXPECT_TRUE(fs::exists(o.out_dir + "/checkpoints/corrupt-step-000006/trainable.pt")) << "the damaged one is kept aside";
+  const auto lines = read_jsonl(o.out_dir + "/metrics.jsonl");
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.back().value("step", 0), 6);
+}
+
 TEST(Sft, NonFiniteLossStopsWithAMessage) {
   SftConfig c = tiny_config();
   c.lr = 1e30;
