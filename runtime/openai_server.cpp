@@ -571,7 +571,9 @@ void OpenAIServer::serve() {
 }
 
 // httplib's stop() does nothing until listen() has started, so a stop() that races a starting serve() waits
-// (bounded) for the server to run, and one before serve() makes serve() return at once.
+// (bounded) for the server to run, and one before serve() makes serve() return at once. In that last case the
+// socket bind() opened stays listening (httplib closes it only in its own stop()) until the process ends:
+// connections made to it meanwhile wait for their timeout.
 void OpenAIServer::stop() {
   Impl& I = *impl_;
   I.stop_requested = true;
