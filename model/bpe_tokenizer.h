@@ -3,7 +3,9 @@
 // pre-tokenizer's Split regexes (PCRE2, JIT, match limits), Digits, ByteLevel, then the rank-ordered merges — and
 // decoding back to bytes. Built from a plain BpeSpec, which the loaders fill from a tokenizer.json (+ the
 // tokenizer_config.json beside it) or from GGUF metadata (tokenizer.ggml.*, pre-tokenizer from llama.cpp's table).
-// Torch-free. Not implemented: other models (WordPiece, Unigram), Metaspace, offsets, truncation/padding, dropout.
+// Torch-free. Scope: byte-level BPE only — a tokenizer.json with another model (WordPiece, Unigram, WordLevel), a
+// Metaspace pre-tokenizer or BPE dropout is refused by the loader naming the field; its top-level truncation /
+// padding settings are not applied (callers cut and pad sequences themselves); encode returns ids, no offsets.
 //
 // Input that is not valid UTF-8 (which `tokenizers` cannot be given: Rust takes &str) is encoded, never refused:
 // added tokens are still matched on the raw bytes, every maximal run of invalid bytes becomes a word of its own
