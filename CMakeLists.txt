@@ -14,7 +14,8 @@ option(RUSS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RUSS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(RUSS_WITH_TORCH "Build the libtorch modules (model and above); OFF builds the torch-free core only" ON)
 option(RUSS_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang; every library instrumented, ASan + UBSan)" OFF)
-set(RUSS_TORCH_MODULES model rollout trainer pipeline)
+# model/ builds its torch-free file-format library (russ_model_formats) either way and stops there without torch.
+set(RUSS_TORCH_MODULES rollout trainer pipeline)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

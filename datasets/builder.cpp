@@ -399,16 +399,20 @@ DatasetReport build_dataset(const Handbook& hb, const DatasetConfig& cfg, const 
                   {"leakage", leak.to_json()}};
   for (const Guideline* g : guidelines) rep.manifest["guidelines"].push_back(g->id);
 
+  // Everything is serialised before the first file is written, so a failure here (a value that does not dump)
+  // leaves no partial dataset directory behind; only the leakage refusal below writes on purpose (its manifest).
+  const std::string config_text = to_json(cfg).dump(2) + "\n", manifest_text = rep.manifest.dump(2) + "\n";
+  const std::string train_text = leak.ok() ? jsonl(train) : "", val_text = leak.ok() ? jsonl(val) : "";
   make_dirs(out_dir);
-  write_file_atomic(out_dir + "/config.json", to_json(cfg).dump(2) + "\n");
-  write_file_atomic(out_dir + "/manifest.json", rep.manifest.dump(2) + "\n");
+  write_file_atomic(out_dir + "/config.json", config_text);
+  write_file_atomic(out_dir + "/manifest.json", manifest_text);
   if (!leak.ok()) {
     fail(Location{out_dir + "/manifest.json"}, "leakage check failed: " + std::to_string(leak.leaks.size()) + " training episode(s) quote held-out text, e.g. '" +
                                                     leak.leaks[0].ngram + "' from " + leak.leaks[0].guideline,
          "the dataset was not written; see the manifest's leakage section");
   }
-  write_file_atomic(out_dir + "/train.jsonl", jsonl(train));
-  write_file_atomic(out_dir + "/val.jsonl", jsonl(val));
+  write_file_atomic(out_dir + "/train.jsonl", train_text);
+  write_file_atomic(out_dir + "/val.jsonl", val_text);
   write_file_atomic(out_dir + "/stats.json", dataset_stats(out_dir).dump(2) + "\n");
   return rep;
 }

@@ -1,10 +1,10 @@
-# Fuzz harnesses (issue 22): the protocol parser, the dense reward, the JSON/YAML document reader and the HTTP
-# chat-completions handler; seed corpora (and every crash input found) in fuzz/corpus/<name>/. Each harness aborts
+# Fuzz harnesses (issue 22): the protocol parser, the dense reward, the JSON/YAML document reader, the HTTP
+# chat-completions handler, and the model file formats (safetensors header, GGUF, tokenizer.json); seed corpora (and every crash input found) in fuzz/corpus/<name>/. Each harness aborts
 # on what the contracts forbid (an exception escaping a never-throwing parser, anything but russ::Error from a
 # reader, a 500 from the server), so a finding is a crash.
 #   -DRUSS_FUZZ=ON (clang): fuzz_<name>, libFuzzer executables; scripts/fuzz.sh builds and runs them.
 #   otherwise: replay_<name> (replay_main.cpp) and a CTest per harness replaying its corpus once.
-set(RUSS_FUZZ_HARNESSES protocol reward document http)
+set(RUSS_FUZZ_HARNESSES protocol reward document http safetensors gguf tokenizer_json)
 foreach(name ${RUSS_FUZZ_HARNESSES})
   if(RUSS_FUZZ)
     set(target fuzz_${name})
@@ -21,6 +21,8 @@ foreach(name ${RUSS_FUZZ_HARNESSES})
     target_link_libraries(${target} PRIVATE russ_common)
   elseif(name STREQUAL "http")
     target_link_libraries(${target} PRIVATE russ_deploy_core)
+  elseif(name MATCHES "^(safetensors|gguf|tokenizer_json)$")
+    target_link_libraries(${target} PRIVATE russ_model_formats)
   else()
     target_link_libraries(${target} PRIVATE russ_reward)
   endif()

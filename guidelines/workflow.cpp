@@ -57,6 +57,11 @@ StepDecision GuidelineWorkflow::advance(const ObservationVars& vars) {
   return settle(current_ + 1, vars, d);
 }
 
+StepDecision GuidelineWorkflow::pass_over(const ObservationVars& vars) {
+  if (current_ < 0) return StepDecision{};
+  return settle(current_ + 1, vars, StepDecision{});
+}
+
 namespace {
 
 // Longest walk from arriving at step `i` (before its `when` is checked) with `jumps` taken so far. The state

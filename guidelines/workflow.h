@@ -35,6 +35,8 @@ class GuidelineWorkflow {
   StepDecision start(const ObservationVars& vars);
   // After the current step's call ran and `vars` holds the updated observation variables: the next step.
   StepDecision advance(const ObservationVars& vars);
+  // Leave the current step without performing it (an optional step nobody did): the next step, no `then`.
+  StepDecision pass_over(const ObservationVars& vars);
 
   const Guideline& guideline() const { return *g_; }
   int current() const { return current_; }

@@ -92,6 +92,23 @@ std::string st_dtype(torch::ScalarType t) {
 
 std::string join_path(const std::string& dir, const std::string& name) { return dir + "/" + name; }
 
+// A weight read from a file, before it is copied into a parameter: stored as a floating type (an integer or
+// bool tensor where a weight belongs is a broken or foreign file, not something to convert) and, once in the
+// parameter's own type, finite (NaN / infinity in the file, or an F32 value beyond F16's range).
+void check_weight_dtype(const torch::Tensor& t, const std::string& file, const std::string& name) {
+  if (!t.is_floating_point())
+    fail(Location{file, 0, 0, "/" + name},
+         "tensor '" + name + "' is stored as " + st_dtype(t.scalar_type()) + ", but a weight must be F32, F16, BF16 or F64",
+         "the file is damaged or was not written for this model");
+}
+void check_weight_finite(const torch::Tensor& p, const std::string& file, const std::string& name) {
+  if (!torch::isfinite(p).all().item<bool>())
+    fail(Location{file, 0, 0, "/" + name},
+         "tensor '" + name + "' holds NaN or infinite values" +
+             std::string(p.scalar_type() == torch::kFloat16 ? " (in F16; a value may exceed F16's range)" : ""),
+         "the file is damaged, or load it in another dtype");
+}
+
 nlohmann::json read_json_file(const std::string& path) { return load_document(path).value; }
 
 }  // namespace
@@ -176,7 +193,9 @@ void assign_hf_tensors(CausalLM& model, const std::map<std::string, torch::Tenso
       fail(Location{where, 0, 0, "/" + name},
            "tensor '" + name + "' has shape " + c10::str(t.sizes()) + " but the config implies " + c10::str(it->second.sizes()),
            "config.json and the weights do not belong together");
+    check_weight_dtype(t, where, name);
     it->second.copy_(t);
+    check_weight_finite(it->second, where, name);
     filled.insert(name);
   }
   for (const auto& [name, p] : params)
@@ -369,7 +388,9 @@ void load_peft_adapter(CausalLM& model, const std::string& dir) {
              "adapter tensor '" + name + "' has shape " + c10::str(it->second.sizes()) + ", expected " +
                  c10::str(param.sizes()),
              "the adapter was trained for a different base model or rank");
+      check_weight_dtype(it->second, st_path, name);
       param.copy_(it->second);
+      check_weight_finite(param, st_path, name);
       used.insert(name);
     }
   }

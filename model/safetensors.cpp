@@ -82,6 +82,7 @@ SafetensorsHeader parse_safetensors_header(const char* data, uint64_t size, cons
     e.begin = off[0].get<uint64_t>();
     e.end = off[1].get<uint64_t>();
     if (e.end < e.begin) bad(path, ptr + "/data_offsets", "end offset is before the begin offset");
+    if (count > UINT64_MAX / uint64_t(esize)) bad(path, ptr + "/shape", "shape overflows: its byte size exceeds 64 bits");
     if (e.end - e.begin != count * esize)
       bad(path, ptr + "/data_offsets",
           "tensor '" + e.name + "' spans " + std::to_string(e.end - e.begin) + " bytes but its shape and dtype need " +

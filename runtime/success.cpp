@@ -2,7 +2,9 @@
 #include "runtime/success.h"
 
 #include <algorithm>
+#include <optional>
 
+#include "guidelines/workflow.h"
 #include "reward/dense_reward.h"
 #include "sim/anatomy.h"
 
@@ -27,6 +29,57 @@ bool call_matches(const ToolCall& ref, const ToolCall& got, const ToolCatalog& c
 }
 }  // namespace
 
+// The walk of success.h. A step's condition is judged with the observation
+// variables of the moment the walk reaches it (GuidelineWorkflow::advance, the expert's semantics); the walk
+// leaves a step once a valid call matching it has been made — that step's own call, or an earlier one not yet
+// used for another step (the policy may do a step early); each call counts for one visit only, so a `then`
+// loop back to the sweep needs a sweep per round. An optional step nobody does is passed over as soon as a call
+// that is not its own arrives. The walk stops at the terminal step (success) or at a required step whose call
+// never came: that step and every unconditional, non-optional step after it are the missing ones.
+std::vector<std::string> missing_required_steps(const Guideline& g, const Episode& ep, const ToolCatalog& cat) {
+  const std::vector<StepRecord>& recs = ep.history.steps;
+  std::vector<bool> used(recs.size(), false);
+  auto matches = [&](size_t i, int step) {
+    const StepRecord& rec = recs[i];
+    return rec.valid && rec.call && call_matches(g.steps[size_t(step)].call, *rec.call, cat);
+  };
+  GuidelineWorkflow wf(g);
+  ObservationVars vars;
+  // Moves the walk on as far as the first `seen` records allow; `newest` (or none) is the record just made.
+  auto walk = [&](size_t seen, std::optional<size_t> newest) {
+    while (!wf.finished() && !g.steps[size_t(wf.current())].terminal) {
+      const int c = wf.current();
+      size_t k = 0;
+      while (k < seen && (used[k] || !matches(k, c))) ++k;
+      if (k < seen) {
+        used[k] = true;
+        wf.advance(vars);
+      } else if (g.steps[size_t(c)].optional && (!newest || !used[*newest])) {
+        wf.pass_over(vars);
+      } else {
+        return;
+      }
+    }
+  };
+  wf.start(vars);
+  for (size_t i = 0; i < recs.size(); ++i) {
+    const StepRecord& rec = recs[i];
+    if (rec.result.is_object() && rec.result.value("status", "") == "ok" && rec.result.contains("observes") &&
+        rec.result.at("observes").is_object())
+      for (const auto& [k, v] : rec.result.at("observes").items()) vars[k] = v;
+    walk(i + 1, i);
+  }
+  walk(recs.size(), std::nullopt);  // the episode is over: optional steps left are passed over
+  std::vector<std::string> missing;
+  if (wf.finished() || g.steps[size_t(wf.current())].terminal) return missing;
+  missing.push_back(g.steps[size_t(wf.current())].id);
+  for (size_t i = size_t(wf.current()) + 1; i < g.steps.size(); ++i) {
+    const GuidelineStep& s = g.steps[i];
+    if (!s.when && !s.optional && !s.terminal && !cat.get(s.call.name).terminal) missing.push_back(s.id);
+  }
+  return missing;
+}
+
 SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const ToolCatalog& catalog, const SimBackend& sim,
                                const ExamState& state) {
   SuccessReport r;
@@ -43,16 +96,8 @@ SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const Tool
       r.visualized = true;
   }
   r.finished = ep.end == EpisodeEnd::Finished;
-  r.required_done = true;
-  for (const GuidelineStep& s : g.steps) {
-    const ToolSpec& spec = catalog.get(s.call.name);
-    if (s.optional || spec.terminal) continue;
-    if (s.when && !s.when->eval(ep.history.vars)) continue;
-    bool done = false;
-    for (const StepRecord& rec : ep.history.steps)
-      if (rec.valid && rec.call && call_matches(s.call, *rec.call, catalog)) done = true;
-    if (!done) r.required_done = false, r.missing_steps.push_back(s.id);
-  }
+  r.missing_steps = missing_required_steps(g, ep, catalog);
+  r.required_done = r.missing_steps.empty();
   r.success = r.visualized && r.required_done && r.finished && ep.finish_status == "success";
   if (!r.finished) r.failure = std::string("episode ended by ") + episode_end_name(ep.end);
   else if (!r.visualized)

@@ -2,9 +2,11 @@
 // unshadowed, coupled cross-section of at least the organ's minimum area (sim/anatomy.h) in some frame of
 // the final sweep, with at least 60 % of that cross-section unshadowed or at least 1.5× the minimum area
 // unshadowed (bone: its surface only) — and every
-// required step of the guideline was done (non-optional, non-terminal steps that are unconditional or whose
-// condition holds on the final observations; done = a valid call with the step's tool and matching scored
-// arguments), and the episode ended with finish(status success). Uses the simulator's ground truth.
+// required step of the guideline was done, and the episode ended with finish(status success). Required steps
+// are judged by walking the guideline's workflow along the episode (success.cpp missing_required_steps): a
+// conditional step is required when its condition holds at the moment the workflow reaches it, not on the
+// final observations; a step is done by a valid call with its tool and matching scored arguments, one call per
+// visit (each round of a `then` loop needs its own calls). Uses the simulator's ground truth.
 #pragma once
 
 #include <string>
@@ -29,6 +31,10 @@ struct SuccessReport {
   std::string failure;               // "" on success, else the first reason
   nlohmann::json to_json() const;
 };
+
+// The required steps of `g` the episode left undone, in walk order ([] = every required step done): the
+// guideline's workflow walked along the episode's calls and observations (see the file comment).
+std::vector<std::string> missing_required_steps(const Guideline& g, const Episode& ep, const ToolCatalog& catalog);
 
 SuccessReport evaluate_success(const Guideline& g, const Episode& ep, const ToolCatalog& catalog,
                                const SimBackend& sim, const ExamState& state);

@@ -100,6 +100,36 @@ TEST(Checkpoint, MismatchedWeightsAreCleanErrors) {
   EXPECT_NE(error_of([&] { load_pretrained(dir); }).find("model_type"), std::string::npos);
 }
 
+TEST(Checkpoint, AWeightOfAnIntegerDtypeOrHoldingNaNIsRefusedNamingTheTensor) {
+  const std::string dir = temp_dir("hf_hostile_values");
+  CausalLM m = random_model(tiny_config());
+  save_pretrained(m, dir);
+  const auto good = load_safetensors(dir + "/model.safetensors");
+  const std::string name = "model.layers.0.mlp.up_proj.weight";
+  // Stored as I32 where F32 belongs: refused, not converted (it gave ±1e10 logits).
+  auto as_int = good;
+  as_int[name] = good.at(name).mul(1e3).to(torch::kInt32);
+  const std::string int_error = error_of([&] { assign_hf_tensors(m, as_int, "ckpt"); });
+  EXPECT_NE(int_error.find("stored as I32"), std::string::npos) << int_error;
+  EXPECT_NE(int_error.find(name), std::string::npos) << int_error;
+  // NaN in the weights file: load_pretrained refuses it with the file and the tensor.
+  auto with_nan = good;
+  with_nan[name] = good.at(name).clone();
+  with_nan[name].view(-1)[7] = std::numeric_limits<float>::quiet_NaN();
+  save_safetensors(dir + "/model.safetensors", NamedTensors(with_nan.begin(), with_nan.end()));
+  const std::string nan_error = error_of([&] { load_pretrained(dir); });
+  EXPECT_NE(nan_error.find("NaN or infinite"), std::string::npos) << nan_error;
+  EXPECT_NE(nan_error.find(name), std::string::npos) << nan_error;
+  // Finite in F32 but beyond F16's range once loaded as F16.
+  auto too_big = good;
+  too_big[name] = good.at(name).clone();
+  too_big[name].view(-1)[0] = 1e6f;
+  CausalLM half(tiny_config(), torch::TensorOptions().dtype(torch::kFloat16));
+  EXPECT_NE(error_of([&] { assign_hf_tensors(half, too_big, "ckpt"); }).find("F16's range"), std::string::npos);
+  // The unchanged weights still load.
+  EXPECT_NO_THROW(assign_hf_tensors(m, good, "ckpt"));
+}
+
 TEST(Checkpoint, ShardIndexMustAgreeWithTheShards) {
   const std::string src = std::string(RUSS_TEST_DATA) + "/model/tiny_llama";
   const std::string dir = temp_dir("shards");

@@ -77,6 +77,9 @@ TEST(Safetensors, RejectsTruncatedAndInconsistentFiles) {
   expect_invalid(file_with_header(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]},)"
                                   R"("b":{"dtype":"F32","shape":[1],"data_offsets":[4,8]}})", 8), "overlap");
   expect_invalid(file_with_header(R"({"__metadata__":{"k":1}})", 0), "metadata values must be strings");
+  // 2^61 F64 elements: the element count passes, its byte size (2^64) wraps to 0 and would match [0, 0].
+  expect_invalid(file_with_header(R"({"a":{"dtype":"F64","shape":[2305843009213693952],"data_offsets":[0,0]}})", 0),
+                 "exceeds 64 bits");
   std::string huge(8, '\0');
   huge[4] = 0x10;  // 2^36-byte header
   expect_invalid(huge, "100 MB");
