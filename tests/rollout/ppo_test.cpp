@@ -1,6 +1,6 @@
 // PPO parity and behaviour tests: GAE, whitening, reward placement, KL estimators and the KL controller against
-// hand-computed reference formulas; at the first step the ratio is 1 and the KL 0; the mean reward rises on an easy
-// task (disabled: not reliable across seeds yet); a run stopped after step k and resumed reproduces the uninterrupted run; the run directory layout; the
+// hand-computed reference formulas; at the first step the ratio is 1 and the KL 0; the training reward rises on an easy
+// task (paired before/after probe); a run stopped after step k and resumed reproduces the uninterrupted run; the run directory layout; the
 // config is strict and the shipped configs parse.
 #include <cmath>
 #include <filesystem>
@@ -186,37 +186,44 @@ TEST(Ppo, AtTheFirstStepTheRatioIsOneAndTheKlZero) {
 // log-probabilities and lam 1 the reward rises (seed 1: first 3 steps 0.472, last 3 0.646; seed 3: 0.391 -> 0.647),
 // but seed 2 gave 0.466 -> 0.503, so a threshold of +0.25 would fail and one low enough to pass every seed would be
 // close to the noise of 3 x 16 responses (~0.09). Run with --gtest_also_run_disabled_tests.
-TEST(Ppo, DISABLED_MeanRewardRisesOnAnEasyTask) {
+TEST(Ppo, TrainingRewardRisesOnAnEasyTaskMeasuredOnFixedProbeContexts) {
   // Every context's reference is finish{status: success} (reward 1); the warm policy answers it only a quarter of
-  // the time (finish{failed}: 0.55, voice_guidance: -0.5), so the mean reward starts near 0.45 and must rise.
-  PpoConfig c = tiny_config();
-  c.policy_model = russ::testing::warm_policy();
-  c.max_steps = 12;
-  c.batch_size = 16;
-  c.generation_batch = 16;
-  c.micro_batch = 8;
-  c.max_new_tokens = 80;
-  c.max_think_chars = 40;
-  c.lr = 5e-3;
-  c.lam = 1.0;
-  c.num_ppo_epochs = 2;
-  c.num_mini_batches = 2;
-  c.checkpoint_every = 0;
-  c.kl_coef = 0.01;
-  c.val_data.clear();
-  const std::string dir = russ::testing::temp_dir("learns");
-  PpoOptions o = options(dir);
-  o.save_final = false;
-  const PpoResult r = train_ppo(c, o);
-  ASSERT_EQ(r.scores.size(), 12u);
-  double first = 0, last = 0;
-  for (int i = 0; i < 3; ++i) {
-    first += r.scores[i] / 3;
-    last += r.scores[9 + i] / 3;
+  // the time (finish{failed}: 0.55, voice_guidance: -0.5), so the reward starts near 0.45 and must rise. The rollout
+  // mean of one 16-sample batch is too noisy to judge a 20-step run by (first-3 vs last-3 steps passed +0.25 on 2 of
+  // 5 seeds); the probe is not: the same contexts, sampled with the same random numbers before the first update and
+  // after the last, compared pair by pair. Seeds 1-20 were tried offline (docs/notes/issue-7.md); two run here.
+  for (uint64_t seed : {1ull, 2ull}) {
+    PpoConfig c = tiny_config();
+    c.policy_model = russ::testing::warm_policy();
+    c.seed = seed;
+    c.max_steps = 20;
+    c.batch_size = 16;
+    c.generation_batch = 16;
+    c.micro_batch = 8;
+    c.max_new_tokens = 80;
+    c.max_think_chars = 40;
+    c.lr = 2e-3;
+    c.lam = 1.0;
+    c.num_ppo_epochs = 2;
+    c.num_mini_batches = 2;
+    c.checkpoint_every = 0;
+    c.kl_coef = 0.01;
+    c.probe_contexts = 32;
+    c.probe_samples = 8;
+    c.val_data.clear();
+    const std::string dir = russ::testing::temp_dir("learns-" + std::to_string(seed));
+    PpoOptions o = options(dir);
+    o.save_final = false;
+    const PpoResult r = train_ppo(c, o);
+    ASSERT_EQ(r.steps, 20);
+    nlohmann::json delta;
+    for (const auto& l : read_jsonl(dir + "/metrics.jsonl"))
+      if (l.contains("probe/delta")) delta = l;
+    ASSERT_FALSE(delta.is_null()) << "no probe/delta line in " << dir << "/metrics.jsonl";
+    std::printf("seed %llu: %s\n", static_cast<unsigned long long>(seed), delta.dump().c_str());
+    EXPECT_GT(delta["probe/delta_lo"].get<double>(), 0.0) << "seed " << seed << ": " << delta.dump();
+    EXPECT_GT(delta["probe/delta"].get<double>(), 0.15) << "seed " << seed << ": " << delta.dump();
   }
-  std::string all;
-  for (double s : r.scores) all += text::fmt_num(s, 3) + " ";
-  EXPECT_GT(last, first + 0.25) << "mean dense reward per step: " << all;
 }
 
 TEST(Ppo, ResumeAfterStopReproducesTheUninterruptedRunAndWritesTheRunLayout) {
