@@ -13,6 +13,7 @@ endif()
 option(RUSS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(RUSS_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(RUSS_WITH_TORCH "Build the libtorch modules (model and above); OFF builds the torch-free core only" ON)
+option(RUSS_WITH_ROS "Build the ROS 1 robot backend when Debian's roscpp and message packages are found" ON)
 option(RUSS_FUZZ "Build the libFuzzer harnesses in fuzz/ (clang; every library instrumented, ASan + UBSan)" OFF)
 # model/ builds its torch-free file-format library (russ_model_formats) either way and stops there without torch.
 set(RUSS_TORCH_MODULES rollout trainer pipeline)
@@ -40,7 +41,7 @@ find_package(CLI11 REQUIRED)
 
 # One library per module, in dependency order (lower never includes higher; see docs/architecture.md).
 # Torch-free core first; model/ and above link libtorch (found in model/CMakeLists.txt).
-foreach(module common reward guidelines sim runtime model datasets rollout trainer eval pipeline)
+foreach(module common reward guidelines sim agent model datasets rollout trainer eval runtime pipeline)
   if(NOT RUSS_WITH_TORCH AND module IN_LIST RUSS_TORCH_MODULES)
     continue()
   endif()

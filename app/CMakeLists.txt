@@ -9,7 +9,7 @@ add_executable(russ
   cmd_dataset.cpp
   cmd_export.cpp
 )
-target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_runtime russ_datasets russ_deploy_core CLI11::CLI11)
+target_link_libraries(russ PRIVATE russ_common russ_reward russ_guidelines russ_sim russ_agent russ_datasets russ_deploy_core CLI11::CLI11)
 if(TARGET russ_model)
   target_sources(russ PRIVATE cmd_model.cpp)
   target_link_libraries(russ PRIVATE russ_model)

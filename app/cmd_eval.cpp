@@ -16,7 +16,7 @@
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
 #include "runtime/bundle_model.h"
-#include "runtime/expert.h"
+#include "agent/expert.h"
 #include "trainer/base.h"
 
 namespace russ::app {

@@ -1,4 +1,4 @@
-// russ run — one examination with a bundle's model on the simulator or a bridged robot (runtime/deploy.h).
+// russ run — one examination with a bundle's model on the simulator, a bridged robot or a ROS robot (runtime/deploy.h).
 #include <ctime>
 #include <iostream>
 
@@ -8,12 +8,12 @@
 #include "guidelines/handbook.h"
 #include "runtime/bundle_model.h"
 #include "runtime/deploy.h"
-#include "runtime/expert.h"
+#include "agent/expert.h"
 
 namespace russ::app {
 
 void register_run(CLI::App& app) {
-  auto* r = app.add_subcommand("run", "Run one examination with a bundle's model: retrieval, agent loop, safety, tools on sim or bridge");
+  auto* r = app.add_subcommand("run", "Run one examination with a bundle's model: retrieval, agent loop, safety, tools on sim, bridge or ROS");
   static std::string bundle_dir, bridge_addr = "127.0.0.1:7070";
   static bool unconstrained = false, expert = false;
   static int max_new_tokens = 320;
@@ -23,8 +23,13 @@ void register_run(CLI::App& app) {
   r->add_option("--guideline", opt.guideline, "Use this guideline id instead of retrieval");
   r->add_option("--split", opt.split, "Guidelines retrieval may return")->check(CLI::IsMember({"all", "train", "heldout"}));
   r->add_option("--seed", opt.seed, "Simulator seed (russ eval's closed loop uses first_seed + 1000 + i)");
-  r->add_option("--backend", opt.backend, "sim (default) or bridge")->check(CLI::IsMember({"sim", "bridge"}));
+  r->add_option("--backend", opt.backend, "sim (default), bridge (docs/bridge.md) or ros (docs/ros.md)")->check(CLI::IsMember({"sim", "bridge", "ros"}));
   r->add_option("--bridge", bridge_addr, "HOST:PORT of the robot bridge (docs/bridge.md)");
+  static std::string ros_config;
+  static bool no_bag = false;
+  r->add_option("--ros-config", ros_config, "ROS backend config (configs/ros.json form): master, topics, frames, timing");
+  r->add_option("--bag", opt.ros.bag_path, "ROS backend: write the examination's rosbag here (default OUT/examination.bag)");
+  r->add_flag("--no-bag", no_bag, "ROS backend: record no rosbag");
   r->add_flag("--arm", opt.arm, "Arm the robot without asking (scripted use; logged in the audit)");
   r->add_option("--voice", opt.voice, "auto (espeak-ng if installed), espeak, print or off")->check(CLI::IsMember({"auto", "espeak", "print", "off"}));
   r->add_option("--out", opt.out_dir, "Output directory (audit.jsonl, episode.jsonl, report.md, summary.json); default russ-run-<time>");
@@ -39,6 +44,13 @@ void register_run(CLI::App& app) {
     if (max_steps_opt->count() == 0) opt.max_steps = bundle.eval_setting("max_episode_steps", opt.max_steps);
     if (max_tokens_opt->count() == 0) max_new_tokens = bundle.eval_setting("max_new_tokens", max_new_tokens);
     std::cout << "Limits: " << opt.max_steps << " steps, " << max_new_tokens << " new tokens per step\n";
+    if (!ros_config.empty()) {
+      const std::string bag = opt.ros.bag_path;
+      opt.ros = rt::load_ros_options(ros_config);
+      if (!bag.empty()) opt.ros.bag_path = bag;
+    }
+    opt.bag = !no_bag;
+    if (no_bag) opt.ros.bag_path.clear();
     const size_t colon = bridge_addr.rfind(':');
     if (colon == std::string::npos) fail("--bridge must be HOST:PORT, not '" + bridge_addr + "'");
     opt.bridge.host = bridge_addr.substr(0, colon);

@@ -15,8 +15,9 @@
 #include "common/files.h"
 #include "guidelines/handbook.h"
 #include "guidelines/workflow.h"
-#include "runtime/scan.h"
-#include "runtime/sim_backend.h"
+#include "runtime/ros_backend.h"
+#include "agent/scan.h"
+#include "agent/sim_backend.h"
 #include "sim/image_io.h"
 
 namespace russ::app {
@@ -221,6 +222,35 @@ void register_sim(CLI::App& app) {
   cov->add_option("--jobs", a.jobs, "Examinations run in parallel threads (default 1; results do not depend on it)");
   cov->add_flag("--json", a.json_out, "Print the report as JSON");
   cov->callback([] { cmd_coverage(a); });
+
+  // The simulated robot behind ROS topics (docs/ros.md): what `russ run --backend ros` drives in tests.
+  static rt::SimRobotNodeOptions node;
+  static std::string node_guideline, ros_config;
+  auto* rn = sim->add_subcommand("robot-node", "Serve the simulated robot (arm, probe, RGB-D, patient) on ROS topics for one guideline's patient");
+  rn->add_option("--guideline", node_guideline, "Guideline id: the patient setup (position, organ, side)")->required();
+  rn->add_option("--seed", node.seed, "Patient seed (the same as russ run's --seed for the same examination)");
+  rn->add_option("--ros-config", ros_config, "ROS config (configs/ros.json form): master, topic names, frames");
+  rn->add_option("--rate-hz", node.rate_hz, "State publication rate (default 100)");
+  rn->add_option("--log", node.log_path, "JSON lines of every executed motion and fault");
+  rn->add_option("--stale-after-waypoints", node.stale_after_waypoints, "Fault: stop publishing the state after this many sweep waypoints");
+  rn->add_option("--stale-for-s", node.stale_for_s, "Fault: how long the state stays away (default: for good)");
+  rn->add_option("--exit-after-waypoints", node.exit_after_waypoints, "Fault: exit at once (code 3) after this many sweep waypoints");
+  rn->callback([] {
+    const Handbook hb = Handbook::load(handbook_dir());
+    const Guideline& g = hb.get(node_guideline);
+    node.position = g.patient_position;
+    node.organ = g.organ;
+    node.side = g.side;
+    if (!ros_config.empty()) {
+      const rt::RosOptions ro = rt::load_ros_options(ros_config);
+      node.master_uri = ro.master_uri;
+      node.topics = ro.topics;
+      node.base_frame = ro.base_frame;
+      node.ultrasound_params = ro.ultrasound_params;
+    }
+    const int rc = rt::run_sim_robot_node(node);
+    if (rc != 0) std::exit(rc);
+  });
 }
 
 }  // namespace russ::app

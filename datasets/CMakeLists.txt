@@ -14,4 +14,4 @@ add_library(russ_datasets
   augment.cpp
   builder.cpp
 )
-target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines russ_runtime PRIVATE PkgConfig::HTTPLIB)
+target_link_libraries(russ_datasets PUBLIC russ_common russ_reward russ_guidelines russ_agent PRIVATE PkgConfig::HTTPLIB)

@@ -21,8 +21,8 @@
 #include "datasets/teacher.h"
 #include "datasets/trace.h"
 #include "guidelines/workflow.h"
-#include "runtime/expert.h"
-#include "runtime/scan.h"
+#include "agent/expert.h"
+#include "agent/scan.h"
 
 namespace russ {
 

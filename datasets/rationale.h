@@ -10,7 +10,7 @@
 #include "guidelines/workflow.h"
 #include "reward/catalog.h"
 #include "reward/tool_call.h"
-#include "runtime/expert.h"
+#include "agent/expert.h"
 
 namespace russ {
 

@@ -14,8 +14,8 @@
 #include "common/progress.h"
 #include "datasets/rationale.h"
 #include "eval/plots.h"
-#include "runtime/expert.h"
-#include "runtime/scan.h"
+#include "agent/expert.h"
+#include "agent/scan.h"
 
 namespace russ {
 

@@ -13,7 +13,7 @@
 
 #include "eval/metrics.h"
 #include "guidelines/handbook.h"
-#include "runtime/episode.h"
+#include "agent/episode.h"
 
 namespace russ {
 

@@ -18,7 +18,7 @@
 #include "model/generate.h"
 #include "model/tokenizer.h"
 #include "model/transformer.h"
-#include "runtime/episode.h"
+#include "agent/episode.h"
 
 namespace russ {
 

@@ -17,7 +17,7 @@
 #include "eval/plots.h"
 #include "guidelines/handbook.h"
 #include "runtime/bundle.h"
-#include "runtime/expert.h"
+#include "agent/expert.h"
 #include "trainer/base.h"
 #include "trainer/ppo.h"
 #include "trainer/sft.h"

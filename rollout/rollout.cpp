@@ -13,8 +13,8 @@
 #include "common/text.h"
 #include "datasets/trace.h"
 #include "model/runtime.h"
-#include "runtime/expert.h"
-#include "runtime/scan.h"
+#include "agent/expert.h"
+#include "agent/scan.h"
 
 namespace russ::rollout {
 

@@ -76,7 +76,13 @@ void AuditLog::event(const std::string& kind, json fields) {
     out_ << line.dump() << "\n";
     out_.flush();
   }
+  if (sink_) sink_(line);
   events_.push_back(std::move(line));
+}
+
+void AuditLog::set_sink(std::function<void(const json&)> sink) {
+  std::lock_guard<std::mutex> lock(mu_);
+  sink_ = std::move(sink);
 }
 
 void AuditLog::step(const StepRecord& s, const json& history) {

@@ -5,13 +5,14 @@
 #pragma once
 
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
-#include "runtime/episode.h"
+#include "agent/episode.h"
 
 namespace russ::rt {
 
@@ -29,11 +30,14 @@ class AuditLog {
   void event(const std::string& kind, nlohmann::json fields = nlohmann::json::object());
   void step(const StepRecord& s, const nlohmann::json& history);
   const std::vector<nlohmann::json>& events() const { return events_; }
+  // Also hands every event line to `sink` (the ROS backend publishes and bags them); nullptr: none.
+  void set_sink(std::function<void(const nlohmann::json&)> sink);
 
  private:
   std::mutex mu_;
   std::ofstream out_;
   std::vector<nlohmann::json> events_;
+  std::function<void(const nlohmann::json&)> sink_;
 };
 
 // report.md: `header` {bundle, model, template, guideline, title, task, seed, backend, armed_by, ...} and

@@ -15,7 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "runtime/interfaces.h"
+#include "agent/interfaces.h"
 
 namespace russ::rt {
 

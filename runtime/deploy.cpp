@@ -1,4 +1,4 @@
-// One deployed examination on the simulator or the bridge (see deploy.h).
+// One deployed examination on the simulator, the bridge or ROS (see deploy.h).
 #include "runtime/deploy.h"
 
 #include <ostream>
@@ -10,8 +10,8 @@
 #include "guidelines/retrieval.h"
 #include "runtime/audit.h"
 #include "runtime/operator.h"
-#include "runtime/scan.h"
-#include "runtime/sim_backend.h"
+#include "agent/scan.h"
+#include "agent/sim_backend.h"
 
 namespace russ::rt {
 
@@ -30,7 +30,7 @@ const Guideline& retrieve_guideline(const Handbook& hb, const std::string& query
 }
 
 DeployResult run_deployed(const Handbook& hb, Policy& policy, const DeployOptions& opt, std::istream& in, std::ostream& out) {
-  if (opt.backend != "sim" && opt.backend != "bridge") fail("--backend must be sim or bridge, not '" + opt.backend + "'");
+  if (opt.backend != "sim" && opt.backend != "bridge" && opt.backend != "ros") fail("--backend must be sim, bridge or ros, not '" + opt.backend + "'");
   if (opt.query.empty() && opt.guideline.empty()) fail("nothing to do", "pass --query \"scan the right kidney\" (or --guideline ID)");
   DeployResult res;
   const Guideline& g = opt.guideline.empty() ? retrieve_guideline(hb, opt.query, opt.split, &out) : hb.get(opt.guideline);
@@ -74,43 +74,63 @@ DeployResult run_deployed(const Handbook& hb, Policy& policy, const DeployOption
     }
     outcome = {{"success", res.summary.value("success", false)}, {"failure", res.summary.value("failure", json(nullptr))}};
   } else {
-    BridgeBackend robot(opt.bridge);
-    audit.event("connected", {{"robot", robot.robot_info()}, {"host", opt.bridge.host}, {"port", opt.bridge.port}});
-    out << "Connected to " << robot.robot_info().value("robot", std::string("robot")) << " at " << opt.bridge.host << ":"
-        << opt.bridge.port << "\n";
-    const ArmingDecision arming = ask_to_arm(opt.arm, in, out);
-    audit.event("arming", {{"armed", arming.armed}, {"by", arming.by}, {"answer", arming.answer}});
-    header["armed_by"] = arming.armed ? arming.by : "not armed";
-    if (arming.armed) robot.arm();
-    EmergencyStop estop([&](const std::string& why) {
-      robot.emergency_stop(why);
-      audit.event("emergency_stop", {{"reason", why}});
-      out << "\nEMERGENCY STOP (" << why << "): motion halted.\n" << std::flush;
-    });
-    if (opt.estop_signals) estop.install_signal_handlers();
-    if (opt.estop_terminal) estop.watch_terminal(0);
-    eo.log_path = out_dir.empty() ? "" : out_dir + "/episode.jsonl";
-    eo.stop_check = [&]() -> std::string {
-      if (estop.triggered()) return "emergency stop (" + estop.reason() + ")";
-      if (robot.lost()) return "robot bridge connection lost";
-      return "";
+    // A real robot (or the simulated one behind the bridge / ROS): arming, e-stop, the agent loop.
+    auto on_robot = [&](auto& robot, const std::string& where, const std::string& lost_text) {
+      audit.event("connected", {{"robot", robot.robot_info()}, {"at", where}});
+      out << "Connected to " << robot.robot_info().value("robot", std::string("robot")) << " at " << where << "\n";
+      const ArmingDecision arming = ask_to_arm(opt.arm, in, out);
+      audit.event("arming", {{"armed", arming.armed}, {"by", arming.by}, {"answer", arming.answer}});
+      header["armed_by"] = arming.armed ? arming.by : "not armed";
+      if (arming.armed) robot.arm();
+      EmergencyStop estop([&](const std::string& why) {
+        robot.emergency_stop(why);
+        audit.event("emergency_stop", {{"reason", why}});
+        out << "\nEMERGENCY STOP (" << why << "): motion halted.\n" << std::flush;
+      });
+      if (opt.estop_signals) estop.install_signal_handlers();
+      if (opt.estop_terminal) estop.watch_terminal(0);
+      eo.log_path = out_dir.empty() ? "" : out_dir + "/episode.jsonl";
+      eo.stop_check = [&]() -> std::string {
+        if (estop.triggered()) return "emergency stop (" + estop.reason() + ")";
+        if (robot.lost()) return lost_text;
+        if (robot.stopped()) return "emergency stop (" + robot.stop_reason() + ")";
+        return "";
+      };
+      if (arming.armed) out << "Armed. Emergency stop: Ctrl-C, or type s + Enter.\n";
+      ToolBox tools(hb.catalog, robot.devices(), population_atlas(), g.patient_position);
+      if (arming.armed) {
+        res.episode = run_episode(policy, tools, hb.catalog, g, task, eo);
+      } else {  // no examination without arming: nothing is asked of the policy and nothing moves
+        res.episode.history.task = task;
+        res.episode.history.guideline = &g;
+        res.episode.end = EpisodeEnd::Stopped;
+        res.episode.stop_reason = "the robot was not armed";
+      }
+      json tool_names = json::array();
+      for (const StepRecord& s : res.episode.history.steps) tool_names.push_back(s.call ? s.call->name : "<unparsed>");
+      res.summary = {{"guideline", g.id}, {"seed", opt.seed}, {"policy", policy.name()}, {"steps", res.episode.history.steps.size()},
+                     {"tools", tool_names}, {"end", episode_end_name(res.episode.end)}, {"finish_status", res.episode.finish_status},
+                     {"wall_ms", res.episode.wall_ms}, {"motion_commands", robot.motion_commands_sent()}};
+      outcome = {{"success", nullptr}, {"note", "no ground truth on a real robot: the clinician judges the images"}};
     };
-    if (arming.armed) out << "Armed. Emergency stop: Ctrl-C, or type s + Enter.\n";
-    ToolBox tools(hb.catalog, robot.devices(), population_atlas(), g.patient_position);
-    if (arming.armed) {
-      res.episode = run_episode(policy, tools, hb.catalog, g, task, eo);
-    } else {  // no examination without arming: nothing is asked of the policy and nothing moves
-      res.episode.history.task = task;
-      res.episode.history.guideline = &g;
-      res.episode.end = EpisodeEnd::Stopped;
-      res.episode.stop_reason = "the robot was not armed";
+    if (opt.backend == "bridge") {
+      BridgeBackend robot(opt.bridge);
+      on_robot(robot, opt.bridge.host + ":" + std::to_string(opt.bridge.port), "robot bridge connection lost");
+    } else {
+      RosOptions ro = opt.ros;
+      if (ro.bag_path.empty() && opt.bag && !out_dir.empty()) ro.bag_path = out_dir + "/examination.bag";
+      RosBackend robot(ro);
+      // Every audit event (steps with their reasoning and call included) also goes to ROS and the bag.
+      audit.set_sink([&robot](const json& e) { robot.publish_event(e); });
+      try {
+        on_robot(robot, "ROS master " + robot.robot_info().value("master", std::string()), "ROS robot lost");
+      } catch (...) {
+        audit.set_sink(nullptr);
+        throw;
+      }
+      audit.set_sink(nullptr);
+      if (!ro.bag_path.empty()) res.summary["bag"] = ro.bag_path;
     }
-    json tool_names = json::array();
-    for (const StepRecord& s : res.episode.history.steps) tool_names.push_back(s.call ? s.call->name : "<unparsed>");
-    res.summary = {{"guideline", g.id}, {"seed", opt.seed}, {"policy", policy.name()}, {"steps", res.episode.history.steps.size()},
-                   {"tools", tool_names}, {"end", episode_end_name(res.episode.end)}, {"finish_status", res.episode.finish_status},
-                   {"wall_ms", res.episode.wall_ms}, {"motion_commands", robot.motion_commands_sent()}};
-    outcome = {{"success", nullptr}, {"note", "no ground truth on a real robot: the clinician judges the images"}};
   }
   res.summary["backend"] = opt.backend;
   res.summary["task"] = task;

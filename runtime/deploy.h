@@ -13,7 +13,8 @@
 
 #include "guidelines/handbook.h"
 #include "runtime/bridge.h"
-#include "runtime/episode.h"
+#include "runtime/ros_backend.h"
+#include "agent/episode.h"
 
 namespace russ::rt {
 
@@ -22,8 +23,10 @@ struct DeployOptions {
   std::string guideline;          // force this guideline id instead of retrieval
   std::string split = "all";      // guidelines retrieval may return: all | train | heldout
   uint64_t seed = 91000;          // simulator seed (eval's closed loop uses first_seed + 1000 + i)
-  std::string backend = "sim";    // sim | bridge
+  std::string backend = "sim";    // sim | bridge | ros
   BridgeOptions bridge;
+  RosOptions ros;                 // backend ros: master, topics, frames, timing (configs/ros.json)
+  bool bag = true;                // backend ros: record examination.bag in out_dir unless ros.bag_path names one
   bool arm = false;               // --arm: scripted arming (logged); otherwise the operator types START
   bool estop_signals = true;      // SIGINT/SIGTERM trigger the emergency stop (bridge)
   bool estop_terminal = true;     // "s"/"stop" on stdin triggers it (bridge)

@@ -13,7 +13,7 @@ build="$here/build-fuzz"
 
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$here" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
-    -DRUSS_WITH_TORCH=OFF -DRUSS_FUZZ=ON -DRUSS_BUILD_TESTS=OFF -DRUSS_BUILD_BENCH=OFF
+    -DRUSS_WITH_TORCH=OFF -DRUSS_WITH_ROS=OFF -DRUSS_FUZZ=ON -DRUSS_BUILD_TESTS=OFF -DRUSS_BUILD_BENCH=OFF
 fi
 ninja -C "$build" "${names[@]/#/fuzz_}"
 

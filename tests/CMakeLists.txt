@@ -12,7 +12,7 @@ function(russ_add_test module)
   gtest_discover_tests(${name} PROPERTIES LABELS ${module} DISCOVERY_TIMEOUT 60)
 endfunction()
 
-foreach(module common reward guidelines sim runtime model datasets rollout trainer eval pipeline app)
+foreach(module common reward guidelines sim agent model datasets rollout trainer eval runtime pipeline app)
   if(NOT RUSS_WITH_TORCH AND module IN_LIST RUSS_TORCH_MODULES)
     continue()
   endif()

@@ -1,7 +1,3 @@
-# bench_runtime: milliseconds per confidence map (128 × 256) and per expert episode without image writes.
-add_executable(bench_runtime bench_runtime.cpp)
-target_link_libraries(bench_runtime PRIVATE russ_runtime)
-
 # bench_deploy: per-step latency of `russ run` and `russ serve` with a bundle's model (docs/performance.md).
 if(TARGET russ_deploy)
   find_package(PkgConfig REQUIRED)

@@ -13,8 +13,8 @@
 #include "datasets/trace.h"
 #include "eval/evaluate.h"
 #include "reward/protocol.h"
-#include "runtime/expert.h"
-#include "runtime/scan.h"
+#include "agent/expert.h"
+#include "agent/scan.h"
 
 namespace russ {
 namespace {

@@ -6,7 +6,7 @@
 
 #include "model/checkpoint.h"
 #include "rollout/rollout.h"
-#include "runtime/expert.h"
+#include "agent/expert.h"
 #include "tests/rollout/fixture.h"
 
 namespace russ::rollout {

@@ -1,7 +1,3 @@
-# Runtime tests: confidence map, planning, refinement, safety (randomised), tools, agent loop and expert.
-russ_add_test(runtime SOURCES confidence_map_test.cpp planner_test.cpp refinement_test.cpp segmentation_test.cpp safety_test.cpp episode_test.cpp success_test.cpp LIBS russ_runtime)
-add_dependencies(test_runtime russ)
-
 # Deployed runtime (torch-free): bundles, the robot bridge against a peer process, audit and report.
 add_executable(bridge_peer bridge_peer.cpp)
 target_link_libraries(bridge_peer PRIVATE russ_deploy_core)
@@ -19,3 +15,16 @@ endif()
 
 # The HTTP server against hostile clients, torch-free (a canned ChatEngine, raw sockets): limits, deadlines, 4xx.
 russ_add_test(server SOURCES openai_server_test.cpp LIBS russ_deploy_core)
+
+# The ROS backend end to end (roscore on loopback + `russ sim robot-node`): one process, one CTest test, since
+# roscpp allows one ros::init per process and one roscore start is ~3 s.
+if(RUSS_HAVE_ROS)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(RUSS_ROSCPP_T REQUIRED IMPORTED_TARGET roscpp)
+  add_executable(test_ros ros_test.cpp)
+  target_link_libraries(test_ros PRIVATE russ_deploy_core russ_ros PkgConfig::RUSS_ROSCPP_T GTest::gtest GTest::gtest_main)
+  target_compile_definitions(test_ros PRIVATE RUSS_BINARY="${PROJECT_BINARY_DIR}/russ" RUSS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(test_ros russ)
+  add_test(NAME ros COMMAND test_ros)
+  set_tests_properties(ros PROPERTIES LABELS runtime TIMEOUT 900)
+endif()

@@ -13,7 +13,7 @@
 #include <string>
 
 #include "runtime/bridge.h"
-#include "runtime/sim_backend.h"
+#include "agent/sim_backend.h"
 
 using nlohmann::json;
 using namespace russ::rt;

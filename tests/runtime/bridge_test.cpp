@@ -19,10 +19,10 @@
 #include "guidelines/handbook.h"
 #include "runtime/bridge.h"
 #include "runtime/deploy.h"
-#include "runtime/expert.h"
+#include "agent/expert.h"
 #include "runtime/operator.h"
-#include "runtime/scan.h"
-#include "runtime/sim_backend.h"
+#include "agent/scan.h"
+#include "agent/sim_backend.h"
 
 using namespace russ;
 using namespace russ::rt;
