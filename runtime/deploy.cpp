@@ -61,6 +61,11 @@ DeployResult run_deployed(const Handbook& hb, Policy& policy, const DeployOption
   };
 
   json outcome;
+  std::unique_ptr<RosBackend> ros_robot;  // outlives the "end" event, which goes to its bag too
+  struct SinkReset {
+    AuditLog& audit;
+    ~SinkReset() { audit.set_sink(nullptr); }
+  } sink_reset{audit};
   if (opt.backend == "sim") {
     // Exactly eval's closed loop (eval/evaluate.cpp): run_sim_scan, and a scan error is a failed episode.
     try {
@@ -119,16 +124,13 @@ DeployResult run_deployed(const Handbook& hb, Policy& policy, const DeployOption
     } else {
       RosOptions ro = opt.ros;
       if (ro.bag_path.empty() && opt.bag && !out_dir.empty()) ro.bag_path = out_dir + "/examination.bag";
-      RosBackend robot(ro);
-      // Every audit event (steps with their reasoning and call included) also goes to ROS and the bag.
-      audit.set_sink([&robot](const json& e) { robot.publish_event(e); });
-      try {
-        on_robot(robot, "ROS master " + robot.robot_info().value("master", std::string()), "ROS robot lost");
-      } catch (...) {
-        audit.set_sink(nullptr);
-        throw;
-      }
-      audit.set_sink(nullptr);
+      ros_robot = std::make_unique<RosBackend>(ro);
+      // Every audit event (steps with their reasoning and call included, the end too) also goes to ROS and the
+      // bag; the ones logged before the robot was connected first.
+      for (const json& e : audit.events()) ros_robot->publish_event(e);
+      RosBackend* robot = ros_robot.get();
+      audit.set_sink([robot](const json& e) { robot->publish_event(e); });
+      on_robot(*robot, "ROS master " + robot->robot_info().value("master", std::string()), "ROS robot lost");
       if (!ro.bag_path.empty()) res.summary["bag"] = ro.bag_path;
     }
   }

@@ -61,6 +61,7 @@ struct RosBackend::Impl {
   long motion_sent = 0, next_request = 1, next_frame = 0;
   ros::Time last_stamp;
   double fov = 0, radius = 0, depth = 0;
+  visualization_msgs::MarkerArray markers;                 // what /russ/markers shows now
 
   // A fresh, strictly increasing stamp (the key that pairs a command with its answer).
   ros::Time stamp() {
@@ -348,36 +349,70 @@ void RosBackend::publish_event(const json& event) {
   else im.send(im.pub_audit, im.opt.topics.audit, s);
 }
 
+namespace {
+
+visualization_msgs::Marker marker(const std::string& frame, int id, int type, double size, float r, float g, float b) {
+  visualization_msgs::Marker m;
+  m.header.frame_id = frame;
+  m.header.stamp = ros::Time::now();
+  m.ns = "russ";
+  m.id = id;
+  m.type = type;
+  m.action = visualization_msgs::Marker::ADD;
+  m.pose.orientation.w = 1;
+  m.scale.x = m.scale.y = m.scale.z = size;
+  m.color.r = r, m.color.g = g, m.color.b = b, m.color.a = 1.0f;
+  return m;
+}
+
+geometry_msgs::Point point(const Vec3& v) {
+  geometry_msgs::Point p;
+  p.x = v.x(), p.y = v.y(), p.z = v.z();
+  return p;
+}
+
+}  // namespace
+
+// The markers russ shows: 0 the planned sweep (probe path), 1 its skin contact points, 2 the latest RGB-D surface
+// (subsampled, as float markers: RViz draws them whatever the cloud's field types).
 void RosBackend::publish_markers(const Trajectory& traj) {
   Impl& im = *impl_;
-  visualization_msgs::MarkerArray arr;
-  const ros::Time now = ros::Time::now();
-  visualization_msgs::Marker line, points;
-  for (visualization_msgs::Marker* m : {&line, &points}) {
-    m->header.frame_id = im.opt.base_frame;
-    m->header.stamp = now;
-    m->ns = "russ_sweep";
-    m->action = visualization_msgs::Marker::ADD;
-    m->pose.orientation.w = 1;
-  }
-  line.id = 0;
-  line.type = visualization_msgs::Marker::LINE_STRIP;
-  line.scale.x = 0.002;
-  line.color.r = 0.1f, line.color.g = 0.6f, line.color.b = 1.0f, line.color.a = 1.0f;
-  points.id = 1;
-  points.type = visualization_msgs::Marker::POINTS;
-  points.scale.x = points.scale.y = 0.004;
-  points.color.r = 1.0f, points.color.g = 0.5f, points.color.b = 0.1f, points.color.a = 1.0f;
+  visualization_msgs::Marker line = marker(im.opt.base_frame, 0, visualization_msgs::Marker::LINE_STRIP, 0.004, 0.1f, 0.6f, 1.0f);
+  visualization_msgs::Marker contact = marker(im.opt.base_frame, 1, visualization_msgs::Marker::SPHERE_LIST, 0.008, 1.0f, 0.5f, 0.1f);
   for (const Waypoint& w : traj.waypoints) {
-    geometry_msgs::Point a, b;
-    a.x = w.pose.p.x(), a.y = w.pose.p.y(), a.z = w.pose.p.z();
-    b.x = w.surface_point.x(), b.y = w.surface_point.y(), b.z = w.surface_point.z();
-    line.points.push_back(a);
-    points.points.push_back(b);
+    line.points.push_back(point(w.pose.p));
+    contact.points.push_back(point(w.surface_point));
   }
-  arr.markers = {line, points};
-  im.send(im.pub_markers, im.opt.topics.markers, arr, true);
+  std::lock_guard<std::mutex> lock(im.mu);
+  im.markers.markers.resize(3);
+  im.markers.markers[0] = line;
+  im.markers.markers[1] = contact;
+  if (im.markers.markers[2].header.frame_id.empty()) {
+    im.markers.markers[2] = marker(im.opt.base_frame, 2, visualization_msgs::Marker::POINTS, 0.003, 0.75f, 0.75f, 0.7f);
+    im.markers.markers[2].action = visualization_msgs::Marker::DELETE;
+  }
+  im.send(im.pub_markers, im.opt.topics.markers, im.markers, true);
 }
+
+namespace {
+
+void publish_surface(RosBackend::Impl& im, const PointCloud& pc) {
+  visualization_msgs::Marker surface = marker(im.opt.base_frame, 2, visualization_msgs::Marker::POINTS, 0.003, 0.75f, 0.75f, 0.7f);
+  const size_t stride = std::max<size_t>(1, pc.points.size() / 8000);
+  for (size_t i = 0; i < pc.points.size(); i += stride) surface.points.push_back(point(pc.points[i]));
+  std::lock_guard<std::mutex> lock(im.mu);
+  if (im.markers.markers.size() < 3) {
+    im.markers.markers.resize(3);
+    for (int id = 0; id < 2; ++id) {
+      im.markers.markers[size_t(id)] = marker(im.opt.base_frame, id, visualization_msgs::Marker::POINTS, 0.003, 1, 1, 1);
+      im.markers.markers[size_t(id)].action = visualization_msgs::Marker::DELETE;
+    }
+  }
+  im.markers.markers[2] = surface;
+  im.send(im.pub_markers, im.opt.topics.markers, im.markers, true);
+}
+
+}  // namespace
 
 Pose RosBackend::pose() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
@@ -491,7 +526,9 @@ PointCloud RosBackend::capture() {
   if (m->header.frame_id != im.opt.base_frame)
     throw Error("point cloud on " + im.opt.topics.points + " is in frame '" + text::clip(m->header.frame_id, 80) + "'; russ needs it in the base frame '" +
                 im.opt.base_frame + "' (it does not look up tf)");
-  return rm::cloud_from_msg(*m);
+  PointCloud pc = rm::cloud_from_msg(*m);
+  publish_surface(im, pc);
+  return pc;
 }
 
 Pose RosBackend::camera_pose() const {

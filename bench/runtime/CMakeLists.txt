@@ -5,3 +5,10 @@ if(TARGET russ_deploy)
   add_executable(bench_deploy bench_deploy.cpp)
   target_link_libraries(bench_deploy PRIVATE russ_deploy PkgConfig::RUSS_HTTPLIB_B)
 endif()
+
+# bench_ros: round-trip latency of the robot calls through the ROS backend (bench/ros_latency.sh starts roscore and
+# the simulated robot node around it).
+if(RUSS_HAVE_ROS)
+  add_executable(bench_ros bench_ros.cpp)
+  target_link_libraries(bench_ros PRIVATE russ_ros)
+endif()

@@ -24,6 +24,7 @@
 #include "agent/expert.h"
 #include "agent/scan.h"
 #include "agent/sim_backend.h"
+#include "agent/safety.h"
 #include "agent/tools.h"
 #include "common/error.h"
 #include "common/files.h"
@@ -33,6 +34,11 @@
 #include "runtime/ros_backend.h"
 #include "runtime/ros_msgs.h"
 #include "tests/support/handbook.h"
+#ifdef RUSS_ROS_TEST_MODEL
+#include "model/runtime.h"
+#include "runtime/bundle.h"
+#include "runtime/bundle_model.h"
+#endif
 
 using namespace russ;
 using namespace russ::rt;
@@ -379,6 +385,32 @@ TEST(Ros, TheExaminationBagPassesRosbagInfoAndPlaysBack) {
       << read_file(play);
 }
 
+TEST(Ros, AnUnsafeCommandIsNeverPublishedAndNothingMovesUnarmed) {
+  const Guideline& g = handbook().get("kidney_right_flank");
+  ReadyToSweep r(g, 9, temp_dir("unsafe"), {});
+  const long before = r.watch.count;
+  const long sent_before = r.robot.motion_commands_sent();
+  // Schema-valid but unsafe: 30 N exceeds the 25 N hard stop, 100 mm/s the 50 mm/s contact speed.
+  const ToolResult force = r.tools.run({"execute_robot", {{"target", "trajectory"}, {"purpose", "scan"}, {"speed_mm_s", 20}, {"force_n", 30}}});
+  const ToolResult speed = r.tools.run({"execute_robot", {{"target", "trajectory"}, {"purpose", "scan"}, {"speed_mm_s", 100}, {"force_n", 5}}});
+  EXPECT_EQ(force.status, "refused");
+  EXPECT_EQ(speed.status, "refused");
+  SafeArm safe(r.robot, r.tools.supervisor());
+  Pose far = r.robot.pose();
+  far.p.z() = 2.5;
+  EXPECT_FALSE(safe.move_to(far, 50).ok);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(r.robot.motion_commands_sent(), sent_before);
+  EXPECT_EQ(r.watch.count, before) << "an unsafe command reached the command topic";
+  EXPECT_EQ(r.node.count("sweep"), 0);
+
+  // A second backend that was never armed: the ToolBox's motion is refused here, nothing published.
+  RosBackend unarmed(options());
+  EXPECT_FALSE(unarmed.move_to(unarmed.pose(), 10).ok);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(r.watch.count, before);
+}
+
 TEST(Ros, NoRobotOnTheMasterIsDeviceLostNamingWhatIsMissing) {
   RosOptions o = options();
   o.connect_timeout_s = 1;
@@ -417,3 +449,40 @@ TEST(RosConfig, UnknownKeysBadTopicsAndTimingAreRefusedWithTheirPointer) {
   EXPECT_DOUBLE_EQ(o.stale_s, 0.1);
   EXPECT_EQ(load_ros_options(std::string(RUSS_SOURCE_DIR) + "/configs/ros.json").topics.command_pose, RosTopics().command_pose);
 }
+
+#ifdef RUSS_ROS_TEST_MODEL
+// The model path over ROS: the embedded base model (models/base, trained by russ, exported as a bundle here)
+// drives a train and a held-out examination over ROS and in process; greedy decoding on the same histories
+// gives the same calls, so the episodes must be identical step for step.
+TEST(Ros, AModelBundleDrivesTheSameEpisodesOverRosAsOnTheSimulator) {
+  model::configure_runtime();
+  const std::string dir = temp_dir("model");
+  const std::string run = dir + "/run";
+  std::filesystem::create_directories(run);
+  std::filesystem::copy(std::string(RUSS_SOURCE_DIR) + "/models/base", run + "/model", std::filesystem::copy_options::recursive);
+  write_file_atomic(run + "/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
+  ExportOptions ex;
+  ex.run_dir = run;
+  ex.out_dir = dir + "/bundle";
+  ex.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+  export_bundle(ex);
+  const Bundle bundle = open_bundle(ex.out_dir);
+  auto policy = bundle_policy(bundle, handbook().catalog, true, 160);
+  for (const auto& [id, seed] : std::vector<std::pair<std::string, uint64_t>>{{"kidney_right_flank", 4242}, {"fast_ruq", 90003}}) {
+    SCOPED_TRACE(id);
+    const Guideline& g = handbook().get(id);
+    EpisodeOptions eo;
+    eo.max_steps = 6;
+    const ScanOutcome direct = run_sim_scan(handbook(), g, seed, policy.get(), "", eo, g.queries.front());
+    RobotNode node(g, seed, dir + "/" + id);
+    DeployOptions o = ros_run(g, seed, dir + "/" + id + "/run");
+    o.max_steps = 6;
+    std::istringstream in;
+    std::ostringstream out;
+    const DeployResult res = run_deployed(handbook(), *policy, o, in, out);
+    EXPECT_EQ(calls(res.episode), calls(direct.episode)) << out.str();
+    EXPECT_EQ(observations(res.episode), observations(direct.episode));
+    EXPECT_EQ(res.episode.finish_status, direct.episode.finish_status);
+  }
+}
+#endif
