@@ -529,10 +529,13 @@ TEST(PpoConfig, UnknownKeysAndContradictionsAreRejected) {
 }
 
 TEST(PpoConfig, TheShippedConfigsParse) {
-  for (const char* name : {"ppo.json", "ppo_quick.json", "ppo_smollm2.json"}) {
+  for (const char* name : {"ppo.json", "ppo_quick.json", "ppo_smollm2.json", "ppo_qwen3.json"}) {
     const std::string path = std::string(RUSS_SOURCE_DIR) + "/configs/" + name;
     EXPECT_NO_THROW(load_ppo_config(path)) << path;
   }
+  const PpoConfig qwen = load_ppo_config(std::string(RUSS_SOURCE_DIR) + "/configs/ppo_qwen3.json");
+  EXPECT_EQ(qwen.lora.r, 8);  // the paper: LoRA rank 8 for RL
+  EXPECT_EQ(qwen.chat_template.chat_format, "qwen3");
 }
 
 }  // namespace

@@ -215,7 +215,8 @@ TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const std::string configs = std::string(RUSS_TEST_DATA) + "/../../configs";
   // The embedded default is fully fine-tuned (configs/sft.json, docs/notes/issue-6.md); LoRA r16 stays configured.
   for (const auto& [f, lora] : std::vector<std::pair<std::string, bool>>{
-           {"sft.json", false}, {"quick_sft.json", false}, {"sft_short.json", true}, {"sft_smollm2.json", true}}) {
+           {"sft.json", false}, {"quick_sft.json", false}, {"sft_short.json", true}, {"sft_smollm2.json", true},
+           {"sft_qwen3.json", true}}) {
     const SftConfig c = load_sft_config(configs + "/" + f);
     EXPECT_EQ(c.use_lora, lora) << f;
     EXPECT_EQ(c.lora.r, 16) << f;
@@ -224,6 +225,10 @@ TEST(SftConfig, EveryTrainingConfigInTheRepositoryParses) {
   const SftConfig smol = load_sft_config(configs + "/sft_smollm2.json");
   EXPECT_EQ(smol.chat_template.chat_format, "smollm2");
   EXPECT_NE(smol.base_model.find(".gguf"), std::string::npos);
+  // The paper's own setting for a lab with a Qwen3 checkpoint: its chat template, LoRA r16 on all linear layers.
+  const SftConfig qwen = load_sft_config(configs + "/sft_qwen3.json");
+  EXPECT_EQ(qwen.chat_template.chat_format, "qwen3");
+  EXPECT_EQ(qwen.lora.r, 16);
   const BaseConfig b = load_config<BaseConfig>(configs + "/base.json");
   EXPECT_GT(b.train_episodes, 0);
   EXPECT_FALSE(b.train.contains("use_lora"));
