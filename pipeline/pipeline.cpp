@@ -316,6 +316,10 @@ std::string run_pipeline(const PipelineConfig& cfg_in, const PipelineOptions& op
       trainer::PpoConfig pc = trainer::load_ppo_config(cfg.ppo);
       pc.policy_model = sft_dir + "/model";
       pc.train_data = data + "/train.jsonl";
+      // Rollouts decode with the grammar the evaluation decodes with, so PPO trains what is evaluated.
+      pc.context_enums = cfg.eval.context_enums;
+      pc.sorted_keys = cfg.eval.sorted_keys;
+      pc.one_step_values = cfg.eval.one_step_values;
       if (!pc.val_data.empty()) pc.val_data = data + "/val.jsonl";
       trainer::PpoOptions po;
       po.out_dir = ppo_dir;

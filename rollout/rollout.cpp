@@ -234,6 +234,7 @@ std::vector<StepContext> load_step_contexts(const std::string& path, const ChatT
     c.id = ex.episode_id + "#" + std::to_string(ex.step);
     c.prompt_ids = tok.encode(t->second.render_prompt(ex.prompt));
     c.reference = ex.call;
+    c.guideline = ex.prompt.guideline;
     if (max_prompt_tokens > 0 && static_cast<int>(c.prompt_ids.size()) > max_prompt_tokens) {
       ++skip;
       continue;
@@ -252,8 +253,27 @@ Sampler::Sampler(model::CausalLM net, const model::Tokenizer& tok, const ChatTem
 
 std::vector<int> Sampler::encode_prompt(const PromptInput& in) const { return tok_.encode(tmpl_.render_prompt(in)); }
 
+const model::ToolCallGrammar& Sampler::grammar_for(const std::string& guideline, const RolloutOptions& opt) {
+  const bool grounded = !opt.context_enum_keys.empty() && !guideline.empty();
+  std::string key = std::to_string(opt.max_think_chars) + (opt.sorted_keys ? "|s|" : "|u|");
+  if (grounded) key += text::join(opt.context_enum_keys, ",") + (opt.one_step_values ? "|1|" : "|0|") + guideline;
+  auto it = grammars_.find(key);
+  if (it == grammars_.end()) {
+    model::ToolGrammarOptions g;
+    g.max_think_chars = opt.max_think_chars;
+    g.sorted_keys = opt.sorted_keys;
+    const nlohmann::json tools = grounded ? model::restrict_enums_to_context(catalog_.openai_tools(), guideline, opt.context_enum_keys,
+                                                                           opt.one_step_values)
+                                          : catalog_.openai_tools();
+    if (grammars_.size() > 256) grammars_.clear();  // a bounded cache: one entry per guideline in practice
+    it = grammars_.emplace(key, std::make_unique<model::ToolCallGrammar>(tools, g)).first;
+  }
+  return *it->second;
+}
+
 std::vector<Sample> Sampler::generate(const std::vector<std::vector<int>>& prompts, const std::vector<ToolCall>& refs,
-                                      const std::vector<std::string>& ids, const RolloutOptions& opt, uint64_t seed) {
+                                      const std::vector<std::string>& ids, const std::vector<std::string>& guidelines,
+                                      const RolloutOptions& opt, uint64_t seed) {
   model::GenerationOptions go;
   go.max_new_tokens = opt.max_new_tokens;
   go.temperature = opt.temperature;
@@ -262,6 +282,13 @@ std::vector<Sample> Sampler::generate(const std::vector<std::vector<int>>& promp
   go.seed = seed;
   go.constrained = opt.constrained;
   go.grammar.max_think_chars = opt.max_think_chars;
+  go.grammar.sorted_keys = opt.sorted_keys;
+  // One grammar per row, the one evaluation would decode that context with.
+  std::vector<const model::ToolCallGrammar*> rows;
+  if (opt.constrained) {
+    for (size_t i = 0; i < prompts.size(); ++i) rows.push_back(&grammar_for(i < guidelines.size() ? guidelines[i] : std::string(), opt));
+    go.row_grammars = rows;
+  }
   const bool was_training = net_->is_training();
   net_->eval();
   std::vector<model::Generation> gens;
@@ -270,11 +297,10 @@ std::vector<Sample> Sampler::generate(const std::vector<std::vector<int>>& promp
     gens = gen_.generate(prompts, go);
   }
   if (was_training) net_->train();
-  // The allowed sets of constrained decoding, replayed with the decoder's own grammar options and end ids.
-  std::unique_ptr<model::ToolCallGrammar> grammar;
+  // The allowed sets of constrained decoding, replayed with each row's grammar and the decoder's end ids.
   std::vector<char> is_eos;
-  if (opt.constrained && opt.record_allowed) {
-    grammar = std::make_unique<model::ToolCallGrammar>(catalog_.openai_tools(), go.grammar);
+  const bool record = opt.constrained && opt.record_allowed;
+  if (record) {
     is_eos.assign(static_cast<size_t>(net_->config().vocab_size), 0);
     for (int e : {tok_.eos_id(), tok_.piece_to_id("<|im_end|>")})
       if (e >= 0 && e < static_cast<int>(is_eos.size())) is_eos[e] = 1;
@@ -292,7 +318,7 @@ std::vector<Sample> Sampler::generate(const std::vector<std::vector<int>>& promp
     s.reference = refs[i];
     s.breakdown = reward_.score_text(refs[i], s.text);
     s.score = s.breakdown.reward;
-    if (grammar) record_allowed(s, *grammar, tok_, is_eos);
+    if (record) record_allowed(s, *rows[i], tok_, is_eos);
   }
   return out;
 }
@@ -303,14 +329,15 @@ std::vector<Sample> Sampler::sample_steps(const std::vector<StepContext>& contex
   for (size_t start = 0; start < contexts.size(); start += gb) {
     std::vector<std::vector<int>> prompts;
     std::vector<ToolCall> refs;
-    std::vector<std::string> ids;
+    std::vector<std::string> ids, guidelines;
     for (size_t i = start; i < std::min(contexts.size(), start + gb); ++i) {
       prompts.push_back(contexts[i].prompt_ids);
       refs.push_back(contexts[i].reference);
       ids.push_back(contexts[i].id);
+      guidelines.push_back(contexts[i].guideline);
     }
     // A distinct sampler stream per generation batch, fixed by (seed, batch index).
-    std::vector<Sample> part = generate(prompts, refs, ids, opt, opt.seed * 1000003ull + start);
+    std::vector<Sample> part = generate(prompts, refs, ids, guidelines, opt, opt.seed * 1000003ull + start);
     for (auto& s : part) out.push_back(std::move(s));
   }
   return out;
@@ -366,10 +393,11 @@ std::vector<Sample> Sampler::sample_episodes(const Handbook& hb, const std::vect
   for (const EpisodeSpec& spec : specs) {
     if (!spec.guideline) fail("episode rollout without a guideline");
     const std::string id = spec.guideline->id + "/s" + std::to_string(spec.seed);
+    const std::string rendered = spec.guideline->render();  // what the prompt shows, what the grammar is grounded in
     RecordingPolicy policy(
         *spec.guideline, tmpl_, tok_,
         [&](const std::vector<int>& prompt, const ToolCall& ref, const std::string& sid, uint64_t seed) {
-          return std::move(generate({prompt}, {ref}, {sid}, opt, opt.seed * 1000003ull + seed).front());
+          return std::move(generate({prompt}, {ref}, {sid}, {rendered}, opt, opt.seed * 1000003ull + seed).front());
         },
         id, spec.seed);
     rt::EpisodeOptions eo;

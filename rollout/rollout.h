@@ -17,6 +17,8 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -40,6 +42,12 @@ struct RolloutOptions {
   bool constrained = true;      // <think>…</think><tool>{schema-valid call}</tool>
   int max_think_chars = 400;    // constrained: then only </think> may follow
   bool record_allowed = true;   // constrained: keep each response position's allowed set (Sample::allowed)
+  // The grammar evaluation decodes with (eval/model_policy.h ModelPolicyOptions), so PPO trains the distribution
+  // that is evaluated: keys in sorted order, and the context keys' values only those each context's guideline
+  // states (model::restrict_enums_to_context; one step's values together). Empty keys: the catalog's schemas.
+  bool sorted_keys = true;
+  std::vector<std::string> context_enum_keys;
+  bool one_step_values = true;
   int generation_batch = 8;     // prompts per generate() call (step mode)
   uint64_t seed = 0;            // sampler seed of this rollout
 };
@@ -49,6 +57,7 @@ struct StepContext {
   std::string id;               // "<episode>#<step>"
   std::vector<int> prompt_ids;  // the rendered prompt, encoded as the runtime encodes it
   ToolCall reference;
+  std::string guideline;        // the retrieved guideline as the prompt shows it (grounded decoding)
 };
 
 struct Sample {
@@ -143,7 +152,10 @@ class Sampler {
 
  private:
   std::vector<Sample> generate(const std::vector<std::vector<int>>& prompts, const std::vector<ToolCall>& refs,
-                               const std::vector<std::string>& ids, const RolloutOptions& opt, uint64_t seed);
+                               const std::vector<std::string>& ids, const std::vector<std::string>& guidelines,
+                               const RolloutOptions& opt, uint64_t seed);
+  // The grammar of one context under `opt` (cached by guideline text and options).
+  const model::ToolCallGrammar& grammar_for(const std::string& guideline, const RolloutOptions& opt);
 
   model::CausalLM net_;
   const model::Tokenizer& tok_;
@@ -151,6 +163,7 @@ class Sampler {
   const ToolCatalog& catalog_;
   DenseArgumentReward reward_;
   model::Generator gen_;
+  std::map<std::string, std::unique_ptr<model::ToolCallGrammar>> grammars_;
 };
 
 }  // namespace russ::rollout

@@ -275,6 +275,9 @@ rollout::RolloutOptions sampling_options(const PpoConfig& cfg) {
   ro.max_think_chars = cfg.max_think_chars;
   ro.generation_batch = cfg.generation_batch;
   ro.record_allowed = cfg.constrained_logprobs;
+  ro.sorted_keys = cfg.sorted_keys;
+  ro.context_enum_keys = cfg.context_enums;
+  ro.one_step_values = cfg.one_step_values;
   return ro;
 }
 
@@ -286,6 +289,9 @@ json evaluate(rollout::Sampler& sampler, const std::vector<rollout::StepContext>
   ro.max_think_chars = cfg.max_think_chars;
   ro.generation_batch = cfg.generation_batch;
   ro.record_allowed = false;
+  ro.sorted_keys = cfg.sorted_keys;
+  ro.context_enum_keys = cfg.context_enums;
+  ro.one_step_values = cfg.one_step_values;
   const std::vector<Sample> s = sampler.sample_steps(val, ro);
   double score = 0, valid = 0, match = 0;
   for (const auto& x : s) {
@@ -312,7 +318,8 @@ json probe_settings(const PpoConfig& cfg) {
   return {{"policy_model", cfg.policy_model}, {"train_data", cfg.train_data}, {"probe_contexts", cfg.probe_contexts},
           {"probe_samples", cfg.probe_samples}, {"probe_seed", static_cast<int64_t>(cfg.probe_seed)},
           {"temperature", cfg.temperature}, {"max_new_tokens", cfg.max_new_tokens}, {"constrained", cfg.constrained},
-          {"max_think_chars", cfg.max_think_chars}, {"generation_batch", cfg.generation_batch}};
+          {"max_think_chars", cfg.max_think_chars}, {"generation_batch", cfg.generation_batch}, {"sorted_keys", cfg.sorted_keys},
+          {"context_enums", cfg.context_enums}, {"one_step_values", cfg.one_step_values}};
 }
 
 ProbeResult means_of(json file) {
@@ -475,6 +482,9 @@ PpoResult train_ppo(const PpoConfig& cfg, const PpoOptions& opt) {
   const std::string hb_dir = cfg.handbook.empty() ? opt.handbook_dir : cfg.handbook;
   if (hb_dir.empty()) fail("no handbook", "set handbook in the PPO config or pass --handbook");
   const Handbook hb = Handbook::load(hb_dir);
+  for (const std::string& k : model::unknown_argument_keys(hb.catalog.openai_tools(), cfg.context_enums))
+    fail("PPO config: context_enums names '" + k + "', no argument of any tool in " + hb_dir + "/tools.json",
+         "name tool arguments such as organ, start, end (or [] for the catalog's schemas alone)");
   const ChatTemplate tmpl(cfg.chat_template, hb.catalog.openai_tools());
   rollout::Sampler sampler(policy.net, tok, tmpl, hb.catalog);
   PpoResult result;

@@ -41,6 +41,9 @@ void read_config(ConfigReader& r, PpoConfig& c) {
   r.optional("constrained", c.constrained);
   r.optional("constrained_logprobs", c.constrained_logprobs);
   r.optional("max_think_chars", c.max_think_chars);
+  r.optional("sorted_keys", c.sorted_keys);
+  r.optional("context_enums", c.context_enums);
+  r.optional("one_step_values", c.one_step_values);
   r.optional("missing_eos_penalty", c.missing_eos_penalty);
   r.optional("num_ppo_epochs", c.num_ppo_epochs);
   r.optional("num_mini_batches", c.num_mini_batches);
@@ -160,6 +163,9 @@ nlohmann::json to_json(const PpoConfig& c) {
           {"constrained", c.constrained},
           {"constrained_logprobs", c.constrained_logprobs},
           {"max_think_chars", c.max_think_chars},
+          {"sorted_keys", c.sorted_keys},
+          {"context_enums", c.context_enums},
+          {"one_step_values", c.one_step_values},
           {"missing_eos_penalty", c.missing_eos_penalty},
           {"num_ppo_epochs", c.num_ppo_epochs},
           {"num_mini_batches", c.num_mini_batches},

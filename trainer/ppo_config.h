@@ -12,6 +12,7 @@
 
 #include "common/config.h"
 #include "datasets/chat_template.h"
+#include "model/tool_constraint.h"
 #include "model/transformer.h"
 
 namespace russ::trainer {
@@ -56,6 +57,11 @@ struct PpoConfig {
   // (TRL's form), which trains a distribution that is not the one sampled. Exact with top_k 0 and top_p 1.
   bool constrained_logprobs = true;
   int max_think_chars = 400;
+  // Constrained decoding as evaluation decodes (ModelPolicyOptions; the pipeline copies its eval settings here):
+  // keys in sorted order, these arguments grounded in each context's guideline, one step's values together.
+  bool sorted_keys = true;
+  std::vector<std::string> context_enums = model::default_context_keys();
+  bool one_step_values = true;
   double missing_eos_penalty = 0.0; // > 0: subtracted from the score of responses without end-of-turn (TRL)
 
   // PPO (TRL defaults).

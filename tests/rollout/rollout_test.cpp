@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include "model/checkpoint.h"
+#include "model/tool_constraint.h"
 #include "rollout/rollout.h"
 #include "agent/expert.h"
 #include "tests/rollout/fixture.h"
@@ -138,6 +139,51 @@ TEST(Rollout, ForwardRecomputesSamplerLogprobsAndTheReferenceEqualsThePolicyWhil
   EXPECT_GT(diff, 1e-2);
   EXPECT_LT(ref_diff, 1e-4);
   EXPECT_TRUE(e->net->adapters_enabled());
+}
+
+TEST(Rollout, SamplingIsGroundedInEachContextsGuidelineAsEvaluationDecodes) {
+  // A random policy on a real guideline's prompt: with the evaluation's grammar (the default keys, one step's values)
+  // every sampled call is one the grounded grammar accepts; the catalog's grammar alone lets values the guideline
+  // never states through.
+  auto e = make_env();
+  const Guideline& g = handbook().get("kidney_right_flank");
+  const std::string guideline = g.render();
+  StepContext c;
+  c.prompt_ids = e->tok.encode(e->tmpl->render_prompt({g.queries.front(), guideline, {}}));
+  c.reference = g.steps.front().call;
+  c.guideline = guideline;
+  std::vector<StepContext> many;
+  for (int i = 0; i < 24; ++i) {
+    StepContext x = c;
+    x.id = "kidney#" + std::to_string(i);
+    many.push_back(x);
+  }
+  RolloutOptions o = sampling();
+  o.max_new_tokens = 120;
+  o.max_think_chars = 4;
+  o.generation_batch = 8;
+  const auto grounded_tools = model::restrict_enums_to_context(handbook().catalog.openai_tools(), guideline,
+                                                               model::default_context_keys(), true);
+  model::ToolGrammarOptions go;
+  go.max_think_chars = o.max_think_chars;
+  go.sorted_keys = true;
+  const model::ToolCallGrammar grounded(grounded_tools, go);
+  auto accepted = [&](const Sample& x) {
+    model::ToolCallGrammar::State st = grounded.initial();
+    return grounded.feed(st, x.text) && grounded.complete(st);
+  };
+  o.context_enum_keys = model::default_context_keys();
+  int complete = 0;
+  for (const Sample& x : e->sampler->sample_steps(many, o)) {
+    if (x.finish_reason != "eos") continue;  // cut at max_new_tokens: not a whole call
+    ++complete;
+    EXPECT_TRUE(accepted(x)) << x.text;
+  }
+  EXPECT_GT(complete, 4);
+  o.context_enum_keys.clear();
+  int outside = 0;
+  for (const Sample& x : e->sampler->sample_steps(many, o)) outside += x.finish_reason == "eos" && !accepted(x);
+  EXPECT_GT(outside, 0) << "the ungrounded grammar should let some value the guideline does not state through";
 }
 
 TEST(Rollout, TheValueLossTrainsOnlyTheHeadUnlessItsGradientIsLetIntoThePolicy) {

@@ -197,6 +197,16 @@ std::vector<std::string> calls(const Episode& ep) {
   return v;
 }
 
+// 6 train and 5 held-out (guideline, seed) pairs.
+std::vector<std::pair<std::string, uint64_t>> expert_pairs() {
+  std::vector<std::pair<std::string, uint64_t>> all = {{"kidney_right_flank", 4242}, {"kidney_right_flank", 7}, {"liver_right_lobe", 11},
+                                                        {"gallbladder_subcostal", 3}, {"spleen_intercostal", 5}, {"bladder_suprapubic", 21}};
+  uint64_t next_seed = 90001;
+  for (const Guideline* g : handbook().split("heldout"))
+    if (all.size() < 11) all.push_back({g->id, next_seed++});
+  return all;
+}
+
 // A robot node, a watcher of its pose commands, an armed backend and a ToolBox that has run the expert's steps
 // up to (not including) the first sweep: the trajectory is planned and ready.
 struct ReadyToSweep {
@@ -225,11 +235,7 @@ struct ReadyToSweep {
 
 TEST(Ros, ExpertExaminationsOverRosAreTheSimulatorsOwnEpisodes) {
   // Train and held-out guidelines, several seeds: the same world through the topics, call for call.
-  std::vector<std::pair<std::string, uint64_t>> all = {{"kidney_right_flank", 4242}, {"kidney_right_flank", 7}, {"liver_right_lobe", 11},
-                                                        {"gallbladder_subcostal", 3}, {"spleen_intercostal", 5}, {"bladder_suprapubic", 21}};
-  uint64_t next_seed = 90001;
-  for (const Guideline* g : handbook().split("heldout"))
-    if (all.size() < 11) all.push_back({g->id, next_seed++});
+  const std::vector<std::pair<std::string, uint64_t>> all = expert_pairs();
   int compared = 0;
   for (const auto& [id, seed] : all) {
     const Guideline& g = handbook().get(id);
@@ -451,38 +457,55 @@ TEST(RosConfig, UnknownKeysBadTopicsAndTimingAreRefusedWithTheirPointer) {
 }
 
 #ifdef RUSS_ROS_TEST_MODEL
-// The model path over ROS: the embedded base model (models/base, trained by russ, exported as a bundle here)
-// drives a train and a held-out examination over ROS and in process; greedy decoding on the same histories
-// gives the same calls, so the episodes must be identical step for step.
+// The model path over ROS: a model bundle drives examinations over ROS and in process; greedy decoding on the same
+// histories gives the same calls, so the episodes must be identical step for step. By default the embedded base
+// model (models/base, trained by russ, exported as a bundle here) on a train and a held-out guideline; with
+// RUSS_ROS_TEST_BUNDLE=DIR a given bundle (a tuned one) on the 11 pairs of the expert test.
 TEST(Ros, AModelBundleDrivesTheSameEpisodesOverRosAsOnTheSimulator) {
   model::configure_runtime();
   const std::string dir = temp_dir("model");
-  const std::string run = dir + "/run";
-  std::filesystem::create_directories(run);
-  std::filesystem::copy(std::string(RUSS_SOURCE_DIR) + "/models/base", run + "/model", std::filesystem::copy_options::recursive);
-  write_file_atomic(run + "/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
-  ExportOptions ex;
-  ex.run_dir = run;
-  ex.out_dir = dir + "/bundle";
-  ex.handbook_dir = RUSS_DEFAULT_HANDBOOK;
-  export_bundle(ex);
-  const Bundle bundle = open_bundle(ex.out_dir);
-  auto policy = bundle_policy(bundle, handbook().catalog, true, 160);
-  for (const auto& [id, seed] : std::vector<std::pair<std::string, uint64_t>>{{"kidney_right_flank", 4242}, {"fast_ruq", 90003}}) {
-    SCOPED_TRACE(id);
+  std::string bundle_dir;
+  std::vector<std::pair<std::string, uint64_t>> pairs = {{"kidney_right_flank", 4242}, {"fast_ruq", 90003}};
+  int max_steps = 6;
+  if (const char* given = std::getenv("RUSS_ROS_TEST_BUNDLE")) {
+    bundle_dir = given;
+    pairs = expert_pairs();
+    max_steps = 0;
+  } else {
+    const std::string run = dir + "/run";
+    std::filesystem::create_directories(run);
+    std::filesystem::copy(std::string(RUSS_SOURCE_DIR) + "/models/base", run + "/model", std::filesystem::copy_options::recursive);
+    write_file_atomic(run + "/config.json", json{{"chat_template", {{"form", "compact"}, {"max_history_turns", 0}}}}.dump());
+    ExportOptions ex;
+    ex.run_dir = run;
+    ex.out_dir = dir + "/bundle";
+    ex.handbook_dir = RUSS_DEFAULT_HANDBOOK;
+    export_bundle(ex);
+    bundle_dir = ex.out_dir;
+  }
+  const Bundle bundle = open_bundle(bundle_dir);
+  auto policy = bundle_policy(bundle, handbook().catalog, true, 200);
+  long motions = 0;
+  for (const auto& [id, seed] : pairs) {
+    SCOPED_TRACE(id + " seed " + std::to_string(seed));
     const Guideline& g = handbook().get(id);
     EpisodeOptions eo;
-    eo.max_steps = 6;
+    eo.max_steps = max_steps;
     const ScanOutcome direct = run_sim_scan(handbook(), g, seed, policy.get(), "", eo, g.queries.front());
     RobotNode node(g, seed, dir + "/" + id);
     DeployOptions o = ros_run(g, seed, dir + "/" + id + "/run");
-    o.max_steps = 6;
+    o.max_steps = max_steps;
     std::istringstream in;
     std::ostringstream out;
     const DeployResult res = run_deployed(handbook(), *policy, o, in, out);
     EXPECT_EQ(calls(res.episode), calls(direct.episode)) << out.str();
     EXPECT_EQ(observations(res.episode), observations(direct.episode));
     EXPECT_EQ(res.episode.finish_status, direct.episode.finish_status);
+    motions += res.summary.value("motion_commands", 0L);
+    std::printf("%s seed %llu: %zu steps, %ld motion commands, finish %s, sim success %s\n", id.c_str(),
+                static_cast<unsigned long long>(seed), res.episode.history.steps.size(), res.summary.value("motion_commands", 0L),
+                res.episode.finish_status.c_str(), direct.summary.value("success", false) ? "yes" : "no");
   }
+  std::printf("motion commands over ROS in all: %ld\n", motions);
 }
 #endif
