@@ -371,10 +371,30 @@ geometry_msgs::Point point(const Vec3& v) {
   return p;
 }
 
+// The markers russ shows, ids 0–2: the planned sweep (probe path), its skin contact points, the latest RGB-D
+// surface (subsampled, as float markers: RViz draws them whatever the cloud's field types). Each one replaces its
+// slot; slots not yet filled are DELETE markers, and the whole array is republished (latched).
+void update_marker(RosBackend::Impl& im, visualization_msgs::Marker m) {
+  std::lock_guard<std::mutex> lock(im.mu);
+  if (im.markers.markers.empty())
+    for (int id = 0; id < 3; ++id) {
+      visualization_msgs::Marker empty = marker(im.opt.base_frame, id, visualization_msgs::Marker::POINTS, 0.003, 1, 1, 1);
+      empty.action = visualization_msgs::Marker::DELETE;
+      im.markers.markers.push_back(empty);
+    }
+  im.markers.markers[size_t(m.id)] = std::move(m);
+  im.send(im.pub_markers, im.opt.topics.markers, im.markers, true);
+}
+
+void publish_surface(RosBackend::Impl& im, const PointCloud& pc) {
+  visualization_msgs::Marker surface = marker(im.opt.base_frame, 2, visualization_msgs::Marker::POINTS, 0.003, 0.75f, 0.75f, 0.7f);
+  const size_t stride = std::max<size_t>(1, pc.points.size() / 8000);
+  for (size_t i = 0; i < pc.points.size(); i += stride) surface.points.push_back(point(pc.points[i]));
+  update_marker(im, std::move(surface));
+}
+
 }  // namespace
 
-// The markers russ shows: 0 the planned sweep (probe path), 1 its skin contact points, 2 the latest RGB-D surface
-// (subsampled, as float markers: RViz draws them whatever the cloud's field types).
 void RosBackend::publish_markers(const Trajectory& traj) {
   Impl& im = *impl_;
   visualization_msgs::Marker line = marker(im.opt.base_frame, 0, visualization_msgs::Marker::LINE_STRIP, 0.004, 0.1f, 0.6f, 1.0f);
@@ -383,36 +403,9 @@ void RosBackend::publish_markers(const Trajectory& traj) {
     line.points.push_back(point(w.pose.p));
     contact.points.push_back(point(w.surface_point));
   }
-  std::lock_guard<std::mutex> lock(im.mu);
-  im.markers.markers.resize(3);
-  im.markers.markers[0] = line;
-  im.markers.markers[1] = contact;
-  if (im.markers.markers[2].header.frame_id.empty()) {
-    im.markers.markers[2] = marker(im.opt.base_frame, 2, visualization_msgs::Marker::POINTS, 0.003, 0.75f, 0.75f, 0.7f);
-    im.markers.markers[2].action = visualization_msgs::Marker::DELETE;
-  }
-  im.send(im.pub_markers, im.opt.topics.markers, im.markers, true);
+  update_marker(im, std::move(line));
+  update_marker(im, std::move(contact));
 }
-
-namespace {
-
-void publish_surface(RosBackend::Impl& im, const PointCloud& pc) {
-  visualization_msgs::Marker surface = marker(im.opt.base_frame, 2, visualization_msgs::Marker::POINTS, 0.003, 0.75f, 0.75f, 0.7f);
-  const size_t stride = std::max<size_t>(1, pc.points.size() / 8000);
-  for (size_t i = 0; i < pc.points.size(); i += stride) surface.points.push_back(point(pc.points[i]));
-  std::lock_guard<std::mutex> lock(im.mu);
-  if (im.markers.markers.size() < 3) {
-    im.markers.markers.resize(3);
-    for (int id = 0; id < 2; ++id) {
-      im.markers.markers[size_t(id)] = marker(im.opt.base_frame, id, visualization_msgs::Marker::POINTS, 0.003, 1, 1, 1);
-      im.markers.markers[size_t(id)].action = visualization_msgs::Marker::DELETE;
-    }
-  }
-  im.markers.markers[2] = surface;
-  im.send(im.pub_markers, im.opt.topics.markers, im.markers, true);
-}
-
-}  // namespace
 
 Pose RosBackend::pose() const {
   std::lock_guard<std::mutex> lock(impl_->mu);

@@ -47,8 +47,8 @@ struct SimNode {
   bool armed = false, halted = false, state_stopped = false;
   std::map<uint64_t, PendingCommand> pending;          // by stamp
   std::map<uint64_t, nav_msgs::Path> sweeps;           // announced, by stamp
-  std::optional<uint64_t> active_sweep;                // the sweep being executed
-  size_t sweep_next = 0;
+  bool sweeping = false;                               // a sweep begun and not finished
+  size_t sweep_next = 0, sweep_size = 0;
   long waypoints_done = 0;
 
   SimNode(const SimRobotNodeOptions& o) : opt(o), sim(o.seed, o.position, o.organ, o.side) {
@@ -123,7 +123,7 @@ struct SimNode {
         continue;  // no DestinationReached: russ sees the armed state and stops waiting
       }
       if (*c.force_n > 0) {  // a sweep waypoint: needs its sweep
-        if (!active_sweep || sweep_next >= sim_sweep_size()) {
+        if (!sweeping) {
           auto s = sweeps.upper_bound(key);
           if (s == sweeps.begin()) return;  // its Path has not arrived yet
           --s;
@@ -135,7 +135,7 @@ struct SimNode {
             pending.erase(it);
             continue;
           }
-          active_sweep = key;
+          sweeping = true;
           sweep_size = traj.waypoints.size();
           sweep_next = 0;
           note({{"event", "sweep"}, {"waypoints", sweep_size}, {"force_n", *c.force_n}, {"speed_mm_s", *c.speed_mm_s}});
@@ -148,11 +148,11 @@ struct SimNode {
         fault_check();
         reached(stamp);
         if (sweep_next >= sweep_size) {
-          active_sweep.reset();
+          sweeping = false;
           note({{"event", "sweep_done"}});
         }
       } else {
-        active_sweep.reset();
+        sweeping = false;
         note({{"event", "move_to"}, {"speed_mm_s", *c.speed_mm_s}});
         sim.move_to(*c.pose, *c.speed_mm_s);
         pending.erase(it);
@@ -160,8 +160,6 @@ struct SimNode {
       }
     }
   }
-  size_t sweep_size = 0;
-  size_t sim_sweep_size() const { return sweep_size; }
 
   PendingCommand& slot(const ros::Time& t) {
     if (pending.size() > 64) pending.erase(pending.begin());  // a flood of unpaired parts is dropped, oldest first
@@ -246,7 +244,7 @@ struct SimNode {
       halted = true;
       armed = false;
       pending.clear();
-      active_sweep.reset();
+      sweeping = false;
       note({{"event", "estop"}, {"waypoints_done", waypoints_done}});
       publish_armed();
     }, ros::VoidConstPtr(), hints));

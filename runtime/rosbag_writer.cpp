@@ -70,19 +70,27 @@ void append_record(std::vector<uint8_t>& out, const Fields& fields, const std::v
   append_record(out, fields, data.data(), data.size());
 }
 
+// The bag header record (op 0x03), padded with spaces to kBagHeaderRecordBytes.
+std::vector<uint8_t> bag_header_record(uint64_t index_pos, uint32_t conn_count, uint32_t chunk_count) {
+  const std::vector<uint8_t> h =
+      header_bytes({{"op", {kOpBagHeader}}, {"index_pos", u64(index_pos)}, {"conn_count", u32(conn_count)}, {"chunk_count", u32(chunk_count)}});
+  std::vector<uint8_t> rec;
+  put32(rec, uint32_t(h.size()));
+  rec.insert(rec.end(), h.begin(), h.end());
+  const size_t pad = kBagHeaderRecordBytes - rec.size() - 4;
+  put32(rec, uint32_t(pad));
+  rec.insert(rec.end(), pad, ' ');
+  return rec;
+}
+
 }  // namespace
 
 BagWriter::BagWriter(const std::string& path, size_t chunk_bytes) : path_(path), active_(path + ".active"), chunk_bytes_(chunk_bytes) {
   out_.open(active_, std::ios::binary | std::ios::trunc);
   if (!out_) throw Error("cannot write the bag file " + active_);
   out_.write(kMagic, sizeof(kMagic) - 1);
-  // A placeholder header of the final size; close() rewrites it with the index position and counts.
-  std::vector<uint8_t> rec;
-  append_record(rec, {{"op", {kOpBagHeader}}, {"index_pos", u64(0)}, {"conn_count", u32(0)}, {"chunk_count", u32(0)}}, nullptr, 0);
-  rec.resize(rec.size() - 4);  // drop data_len: recomputed with the padding
-  const size_t pad = kBagHeaderRecordBytes - rec.size() - 4;
-  put32(rec, uint32_t(pad));
-  rec.insert(rec.end(), pad, ' ');
+  // The bag header record has a fixed size, so close() can write the index position and counts over it.
+  const std::vector<uint8_t> rec = bag_header_record(0, 0, 0);
   out_.write(reinterpret_cast<const char*>(rec.data()), std::streamsize(rec.size()));
   if (!out_) throw Error("cannot write the bag file " + active_);
   open_ = true;
@@ -175,15 +183,7 @@ void BagWriter::close() {
                   data);
   }
   out_.write(reinterpret_cast<const char*>(rec.data()), std::streamsize(rec.size()));
-  // The real header, same size as the placeholder.
-  std::vector<uint8_t> head;
-  append_record(head, {{"op", {kOpBagHeader}}, {"index_pos", u64(index_pos)}, {"conn_count", u32(uint32_t(by_id_.size()))},
-                       {"chunk_count", u32(uint32_t(chunks_.size()))}},
-                nullptr, 0);
-  head.resize(head.size() - 4);
-  const size_t pad = kBagHeaderRecordBytes - head.size() - 4;
-  put32(head, uint32_t(pad));
-  head.insert(head.end(), pad, ' ');
+  const std::vector<uint8_t> head = bag_header_record(index_pos, uint32_t(by_id_.size()), uint32_t(chunks_.size()));
   out_.seekp(std::streamoff(sizeof(kMagic) - 1));
   out_.write(reinterpret_cast<const char*>(head.data()), std::streamsize(head.size()));
   out_.flush();
